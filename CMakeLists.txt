@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.20)
+project(sanddem VERSION 0.1.0 LANGUAGES C CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(DEM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(DEM_NATIVE "Tune for the build machine (-march=native)" OFF)
+
+# -O3 without -ffast-math: the engine promises bit-reproducible results, and
+# fast-math lets the compiler reassociate sums differently per build.
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+add_compile_options(-Wall -Wextra)
+if(DEM_NATIVE)
+  add_compile_options(-march=native)
+endif()
+if(DEM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenMP)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(OpenSSL REQUIRED)
+find_package(GTest REQUIRED)
+
+# Engine version string recorded in provenance: git commit plus a dirty flag.
+execute_process(COMMAND git describe --always --dirty --abbrev=12
+                WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE DEM_GIT_DESCRIBE OUTPUT_STRIP_TRAILING_WHITESPACE
+                ERROR_QUIET)
+if(NOT DEM_GIT_DESCRIBE)
+  set(DEM_GIT_DESCRIBE "unknown")
+endif()
+
+enable_testing()
+add_subdirectory(engine)
+add_subdirectory(pipeline)
+add_subdirectory(stages)
+add_subdirectory(analysis)
+add_subdirectory(bench)
+add_subdirectory(tests)

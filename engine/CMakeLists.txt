@@ -1,0 +1,12 @@
+add_library(dem_engine
+  src/material.cpp
+  src/particles.cpp
+  src/neighbor_search.cpp
+  src/system.cpp
+  src/measure.cpp
+)
+target_include_directories(dem_engine PUBLIC include)
+target_link_libraries(dem_engine PUBLIC Eigen3::Eigen)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(dem_engine PUBLIC OpenMP::OpenMP_CXX)
+endif()

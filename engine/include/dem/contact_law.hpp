@@ -1,0 +1,222 @@
+#pragma once
+// The rolling-resistance linear contact law (paper Eqs 1-10), composed from small parts.
+// Conventions (physics.md section 0): the normal n points from particle 1 to particle 2,
+// forces and moments are those acting on particle 2, the normal force is positive in
+// compression. A law without rolling resistance or without dashpots is a different
+// instantiation of ContactLaw, so its kernel contains no code for the missing part.
+#include <algorithm>
+#include <cmath>
+#include <type_traits>
+
+#include "dem/material.hpp"
+#include "dem/types.hpp"
+
+namespace dem {
+
+// Stored per contact between steps.
+struct ContactHistory {
+  Vec3 shear_force = Vec3::Zero();     // N, linear shear force F_s^l (on 2), in the contact plane
+  Vec3 rolling_moment = Vec3::Zero();  // N m, rolling moment M_r (on 2), perpendicular to n
+  Vec3 normal = Vec3::Zero();          // unit normal at the last active step
+  bool active = false;                 // overlapping at the last evaluation
+  bool slip = false;                   // shear trial exceeded the slider limit last step
+  bool rolling_slip = false;           // rolling trial exceeded its slider limit last step
+};
+
+// What the kinematics of one step give the law.
+struct ContactKinematics {
+  Vec3 normal;            // n, unit, from 1 to 2
+  double overlap;         // delta > 0 when touching (m)
+  double normal_rate;     // relative normal velocity, > 0 when separating (m/s)
+  Vec3 shear_velocity;    // relative tangential velocity of the contact point (m/s)
+  Vec3 bend_rate;         // relative angular velocity without its twist part (rad/s)
+  double mean_spin;       // (w1 + w2) . n / 2, the spin that twirls the contact frame (rad/s)
+  double effective_mass;  // m_c (kg)
+  double effective_radius;  // R-bar (m)
+  double dt;              // s
+};
+
+struct ContactResult {
+  Vec3 force;             // total force on 2 (N)
+  Vec3 rolling_moment;    // model moment on 2 (N m)
+  double normal_spring;   // F_n^l (N)
+};
+
+// Exact rotation of a vector stored in the plane of n_old into the plane of n_new, followed
+// by the rotation about n_new by angle phi; the stored vector behaves as if glued to the pair.
+inline Vec3 transport_to_plane(const Vec3& v, const Vec3& n_old, const Vec3& n_new, double phi) {
+  Vec3 r = v;
+  const double c = n_old.dot(n_new);
+  if (c > -0.999999) {
+    // Rodrigues' formula for the rotation taking n_old onto n_new, written without
+    // trigonometric functions: axis*sin = n_old x n_new, cos = n_old . n_new.
+    const Vec3 axis = n_old.cross(n_new);
+    r = v * c + axis.cross(v) + axis * (axis.dot(v) / (1.0 + c));
+  }
+  if (phi != 0.0) {
+    // Cayley form of the rotation about n_new: orthogonal to round-off at any angle, and
+    // equal to the exact rotation by phi up to O(phi^3) (phi ~ 1e-6 per step here).
+    const double t = 0.5 * phi;
+    const double inv = 1.0 / (1.0 + t * t);
+    const double cs = (1.0 - t * t) * inv;
+    const double sn = 2.0 * t * inv;
+    r = r * cs + n_new.cross(r) * sn + n_new * (n_new.dot(r) * (1.0 - cs));
+  }
+  return r - n_new * n_new.dot(r);
+}
+
+// --- Parts -----------------------------------------------------------------------------
+
+struct LinearNormalSpring {
+  double kn;
+  double force(double overlap) const { return kn * overlap; }
+};
+
+struct NormalDashpot {
+  double beta_n;
+  double kn;
+  bool no_tension;
+  // Dashpot force on 2 along n; may make the total tensile unless no_tension.
+  double force(double normal_rate, double effective_mass, double spring) const {
+    const double c = 2.0 * beta_n * std::sqrt(effective_mass * kn);
+    double f = -c * normal_rate;
+    if (no_tension && spring + f < 0.0) f = -spring;
+    return f;
+  }
+};
+
+struct NoNormalDashpot {
+  double force(double, double, double) const { return 0.0; }
+};
+
+// Incremental shear spring with a Coulomb slider on the linear normal force only.
+struct CoulombShearSpring {
+  double ks;
+  double mu;
+  // Updates the stored force in place; returns true when sliding.
+  bool update(Vec3& shear_force, const Vec3& shear_increment, double normal_spring) const {
+    const Vec3 trial = shear_force - ks * shear_increment;
+    const double limit = mu * normal_spring;
+    const double trial2 = trial.squaredNorm();
+    if (trial2 > limit * limit) {
+      const double mag = std::sqrt(trial2);
+      shear_force = (mag > 0.0) ? Vec3(trial * (limit / mag)) : Vec3::Zero();
+      return true;
+    }
+    shear_force = trial;
+    return false;
+  }
+};
+
+struct ShearDashpot {
+  double beta_s;
+  double ks;
+  bool slip_cut;
+  Vec3 force(const Vec3& shear_velocity, double effective_mass, bool slipping) const {
+    if (slip_cut && slipping) return Vec3::Zero();
+    return -2.0 * beta_s * std::sqrt(effective_mass * ks) * shear_velocity;
+  }
+};
+
+struct NoShearDashpot {
+  Vec3 force(const Vec3&, double, bool) const { return Vec3::Zero(); }
+};
+
+// Rotational spring k_r = k_s R^2 on the bend rotation, slider mu_r R F_n^l.
+struct RollingSpring {
+  double ks;
+  double mu_r;
+  bool update(Vec3& moment, const Vec3& bend_increment, double radius, double normal_spring) const {
+    const double kr = ks * radius * radius;
+    const Vec3 trial = moment - kr * bend_increment;
+    const double limit = mu_r * radius * normal_spring;
+    const double trial2 = trial.squaredNorm();
+    if (trial2 > limit * limit) {
+      const double mag = std::sqrt(trial2);
+      moment = (mag > 0.0) ? Vec3(trial * (limit / mag)) : Vec3::Zero();
+      return true;
+    }
+    moment = trial;
+    return false;
+  }
+};
+
+struct NoRollingSpring {
+  bool update(Vec3& moment, const Vec3&, double, double) const {
+    moment.setZero();
+    return false;
+  }
+};
+
+// --- Composition -------------------------------------------------------------------------
+
+template <class NormalDamping, class ShearDamping, class Rolling>
+struct ContactLaw {
+  static constexpr bool has_rolling = !std::is_same_v<Rolling, NoRollingSpring>;
+  static constexpr bool has_dashpots = !std::is_same_v<NormalDamping, NoNormalDashpot>;
+
+  LinearNormalSpring normal;
+  NormalDamping normal_damping;
+  CoulombShearSpring shear;
+  ShearDamping shear_damping;
+  Rolling rolling;
+
+  // One step of an overlapping contact (PFC order, physics.md 1.4). `h` carries the stored
+  // state in and out.
+  ContactResult evaluate(const ContactKinematics& k, ContactHistory& h) const {
+    const double dn = k.normal_rate * k.dt;  // normal increment (> 0 separating)
+    double activation = 1.0;                 // fraction of the step spent in overlap
+    if (!h.active) {
+      h.shear_force.setZero();
+      h.rolling_moment.setZero();
+      if (dn < 0.0) activation = std::min(1.0, k.overlap / (-dn));
+    } else {
+      h.shear_force = transport_to_plane(h.shear_force, h.normal, k.normal, k.mean_spin * k.dt);
+      if constexpr (has_rolling)
+        h.rolling_moment =
+            transport_to_plane(h.rolling_moment, h.normal, k.normal, k.mean_spin * k.dt);
+    }
+    const double fn_spring = normal.force(k.overlap);
+    h.slip = shear.update(h.shear_force, k.shear_velocity * (activation * k.dt), fn_spring);
+    h.rolling_slip =
+        rolling.update(h.rolling_moment, k.bend_rate * k.dt, k.effective_radius, fn_spring);
+    const double fn_damp = normal_damping.force(k.normal_rate, k.effective_mass, fn_spring);
+    const Vec3 fs_damp = shear_damping.force(k.shear_velocity, k.effective_mass, h.slip);
+    h.normal = k.normal;
+    h.active = true;
+    return {(fn_spring + fn_damp) * k.normal + h.shear_force + fs_damp, h.rolling_moment,
+            fn_spring};
+  }
+};
+
+using FullLaw = ContactLaw<NormalDashpot, ShearDashpot, RollingSpring>;
+using UndampedLaw = ContactLaw<NoNormalDashpot, NoShearDashpot, RollingSpring>;
+using NoRollingLaw = ContactLaw<NormalDashpot, ShearDashpot, NoRollingSpring>;
+using UndampedNoRollingLaw = ContactLaw<NoNormalDashpot, NoShearDashpot, NoRollingSpring>;
+
+template <class Law>
+Law make_law(const Material& m) {
+  Law law{};
+  law.normal = {m.kn};
+  law.shear = {m.ks, m.mu};
+  const int mode = static_cast<int>(m.dashpot_mode);
+  if constexpr (Law::has_dashpots) {
+    law.normal_damping = {m.beta_n, m.kn, mode == 1 || mode == 3};
+    law.shear_damping = {m.beta_s, m.ks, mode == 2 || mode == 3};
+  }
+  if constexpr (Law::has_rolling) law.rolling = {m.ks, m.mu_r};
+  return law;
+}
+
+// Calls f(law) with the cheapest instantiation that the material needs.
+template <class F>
+decltype(auto) with_law(const Material& m, F&& f) {
+  const bool damped = m.has_dashpots();
+  const bool rolling = m.has_rolling();
+  if (damped && rolling) return f(make_law<FullLaw>(m));
+  if (damped) return f(make_law<NoRollingLaw>(m));
+  if (rolling) return f(make_law<UndampedLaw>(m));
+  return f(make_law<UndampedNoRollingLaw>(m));
+}
+
+}  // namespace dem

@@ -1,0 +1,90 @@
+#pragma once
+// The simulated scene: particles, cell, walls, contacts, and the time stepping that ties them
+// together. No file I/O here; the pipeline reads and writes this state.
+#include <vector>
+
+#include "dem/cell.hpp"
+#include "dem/contacts.hpp"
+#include "dem/material.hpp"
+#include "dem/particles.hpp"
+#include "dem/walls.hpp"
+
+namespace dem {
+
+struct NumericsSettings {
+  double dt = 0.0;            // s, time step (see critical_time_step)
+  double skin = 0.0;          // m, Verlet skin added to the contact distance
+  double mass_scale = 1.0;    // density scaling factor lambda on every mass and inertia
+};
+
+class System {
+ public:
+  Particles particles;
+  Cell cell;
+  Walls walls;
+  Material material;
+  NumericsSettings numerics;
+  uint64_t step = 0;
+  double time = 0.0;  // s
+
+  // Neighbour-list reference: wrapped positions and the cell at the last rebuild. Part of the
+  // state, so that a restarted run rebuilds the very same list.
+  std::vector<Vec3> reference_positions;
+  Cell reference_cell;
+  uint64_t rebuild_count = 0;
+
+  PairList pairs;
+
+  // Checks the scene, derives inverse masses and builds the first neighbour list. Throws
+  // std::invalid_argument with a message naming the offending value.
+  void initialize();
+  // After a restart: rebuild the list from the stored reference and attach stored histories.
+  void restore(const std::vector<StoredContact>& histories);
+  // Active contact histories with their keys, sorted by key: what a checkpoint stores.
+  std::vector<StoredContact> stored_contacts() const;
+
+  // Contact forces at the current step, reduced onto particles and walls.
+  void compute_forces();
+  // Leap-frog update of velocities and positions with the current forces, wall kinematics
+  // and cell rates; rebuilds the neighbour list when the skin is used up.
+  void advance();
+  void run(uint64_t steps) {
+    for (uint64_t s = 0; s < steps; ++s) {
+      compute_forces();
+      advance();
+    }
+  }
+
+  // Adds the homogeneous velocity field of a change of strain rates to every grain, so that
+  // a new loading rate starts as affine motion instead of a wave from the boundaries.
+  // rate_change: extension rates per axis (1/s); shear_change: engineering d(gamma)/dt (1/s)
+  // of a flow in x with gradient in z.
+  void add_affine_velocity(const Vec3& rate_change, double shear_change);
+
+  // Position along z of the specimen's centre (walls: mid-plane between them; else Lz/2).
+  double centre_z() const;
+  // Volume the grains occupy: Lx Ly times the wall gap, or the cell volume without walls.
+  double volume() const;
+  double grain_volume() const;
+
+  bool needs_rebuild() const;
+  void rebuild();
+
+ private:
+  void validate_scene() const;
+  void derive_masses();
+  void wrap_positions();
+  void build_pairs(const std::vector<StoredContact>* histories, bool strict);
+  void set_wall_kinematics();
+  template <class Law>
+  void compute_forces_with(const Law& law);
+};
+
+// Critical time step estimate (s): per grain min(sqrt(m/k_tran), sqrt(I/k_rot)) with
+// dashpot-corrected stiffnesses summed over its contacts (at least six equal-size partners),
+// k_rot = sum(k_s,eff l^2 + k_r). Includes density scaling.
+double critical_time_step(const System& s);
+// k / (sqrt(1 + beta^2) - beta)^2: the stiffness whose undamped limit equals the damped one.
+double dashpot_effective_stiffness(double k, double beta);
+
+}  // namespace dem

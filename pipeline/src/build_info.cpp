@@ -1,0 +1,9 @@
+#include "dem/pipeline/build_info.hpp"
+
+namespace dem::pipeline {
+
+std::string engine_version() { return DEM_GIT_DESCRIBE; }
+std::string compiler() { return DEM_COMPILER; }
+std::string build_flags() { return DEM_BUILD_FLAGS; }
+
+}  // namespace dem::pipeline

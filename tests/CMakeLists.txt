@@ -1,0 +1,15 @@
+include(GoogleTest)
+# One test executable per folder; every *_test.cpp in it is compiled in.
+function(dem_test_folder name folder)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cpp)
+  if(sources)
+    add_executable(${name} ${sources})
+    target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+    target_compile_definitions(${name} PRIVATE DEM_SHARED_DIR="${CMAKE_SOURCE_DIR}/../shared"
+      DEM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" DEM_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${folder})
+  endif()
+endfunction()
+
+dem_test_folder(engine_tests engine dem_engine)
+dem_test_folder(pipeline_tests pipeline dem_pipeline)
