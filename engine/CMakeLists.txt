@@ -4,6 +4,7 @@ add_library(dem_engine
   src/neighbor_search.cpp
   src/system.cpp
   src/measure.cpp
+  src/reference_kernel.cpp
 )
 target_include_directories(dem_engine PUBLIC include)
 target_link_libraries(dem_engine PUBLIC Eigen3::Eigen)

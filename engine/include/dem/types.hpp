@@ -1,6 +1,7 @@
 #pragma once
 // Basic value types shared by the whole engine. SI units throughout.
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cstdint>
 
 namespace dem {

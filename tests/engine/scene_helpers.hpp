@@ -1,0 +1,82 @@
+#pragma once
+// Small scenes shared by the engine tests.
+#include <cmath>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+#include "dem/system.hpp"
+
+namespace dem::test {
+
+// An open (non-periodic) box big enough that its volume does not matter.
+inline System open_scene(const Material& m) {
+  System s;
+  s.material = m;
+  s.cell.periodic = {false, false, false};
+  s.cell.lengths = Vec3(1e-2, 1e-2, 1e-2);
+  return s;
+}
+
+inline Material undamped(Material m = {}) {
+  m.beta_n = 0.0;
+  m.beta_s = 0.0;
+  return m;
+}
+
+// Random grains in a periodic box without overlaps (rejection sampling), radii drawn from the
+// three given values, random velocities of magnitude up to vmax.
+inline System random_periodic_gas(size_t n, double box, uint64_t seed, double vmax,
+                                  const Material& m, std::array<double, 3> radii = {7e-5, 9e-5, 1.15e-4}) {
+  System s;
+  s.material = m;
+  s.cell.lengths = Vec3::Constant(box);
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (size_t tries = 0; s.particles.size() < n; ++tries) {
+    if (tries > 200000) throw std::runtime_error("random_periodic_gas: box too small");
+    const double r = radii[std::min<size_t>(2, static_cast<size_t>(u(rng) * 3))];
+    const Vec3 x(u(rng) * box, u(rng) * box, u(rng) * box);
+    bool ok = true;
+    for (size_t j = 0; j < s.particles.size() && ok; ++j) {
+      Vec3 d = s.particles.x[j] - x;
+      for (int a = 0; a < 3; ++a) d[a] -= box * std::round(d[a] / box);
+      ok = d.norm() > r + s.particles.radius[j];
+    }
+    if (!ok) continue;
+    const Vec3 v = vmax * Vec3(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5);
+    s.particles.add(s.particles.size(), Kind::grain, r, m.density, x, v);
+  }
+  return s;
+}
+
+// Minimal reader of the shared bench packings (format in shared/bench/README.md); the
+// validated reader lives in the pipeline.
+inline System load_bench_packing(const std::string& path, const Material& m) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot open " + path);
+  std::string line;
+  std::getline(in, line);
+  const auto eq = line.find('=');
+  std::istringstream head(line.substr(eq + 1));
+  System s;
+  s.material = m;
+  head >> s.cell.lengths.x() >> s.cell.lengths.y() >> s.cell.lengths.z();
+  while (std::getline(in, line)) {
+    for (char& c : line)
+      if (c == ',') c = ' ';
+    std::istringstream row(line);
+    double x, y, z, r;
+    row >> x >> y >> z >> r;
+    s.particles.add(s.particles.size(), Kind::grain, r, m.density, Vec3(x, y, z));
+  }
+  return s;
+}
+
+inline std::string bench_path(const std::string& name) {
+  return std::string(DEM_SHARED_DIR) + "/bench/" + name;
+}
+
+}  // namespace dem::test
