@@ -144,6 +144,7 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
 #endif
   // Contiguous particle ranges per thread, concatenated in range order: the same list for
   // any thread count.
+  if (n < 2048) threads = 1;  // thread start-up costs more than a small search
   std::vector<std::vector<PairCandidate>> parts(threads);
 #pragma omp parallel num_threads(threads)
   {

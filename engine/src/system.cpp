@@ -19,6 +19,9 @@ namespace {
 
 bool finite(const Vec3& v) { return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z()); }
 
+// Below this many items a parallel loop costs more in thread wake-ups than it saves.
+constexpr long parallel_threshold = 2048;
+
 using HistoryMap = std::unordered_map<ContactKey, ContactHistory, ContactKeyHash>;
 
 ContactKey key_of(const Particles& p, uint32_t i, uint32_t j, const Image& k) {
@@ -187,7 +190,8 @@ bool System::needs_rebuild() const {
   const Particles& p = particles;
   double max2 = 0.0;
   const long n = static_cast<long>(p.size());
-#pragma omp parallel for reduction(max : max2) schedule(static)
+  const bool parallel_worth_it = n > parallel_threshold;
+#pragma omp parallel for reduction(max : max2) schedule(static) if (parallel_worth_it)
   for (long i = 0; i < n; ++i) max2 = std::max(max2, (p.x[i] - reference_positions[i]).squaredNorm());
   double drift = std::abs(cell.shear_offset - reference_cell.shear_offset);
   for (int a = 0; a < 3; ++a) drift += std::abs(cell.lengths[a] - reference_cell.lengths[a]);
@@ -200,7 +204,8 @@ void System::compute_forces_with(const Law& law) {
   PairList& pl = pairs;
   const double dt = numerics.dt;
   const long m = static_cast<long>(pl.size());
-#pragma omp parallel for schedule(static)
+  bool parallel_worth_it = m > parallel_threshold;
+#pragma omp parallel for schedule(static) if (parallel_worth_it)
   for (long c = 0; c < m; ++c) {
     const uint32_t i = pl.p1[c], j = pl.p2[c];
     const Image& k = pl.image[c];
@@ -224,7 +229,8 @@ void System::compute_forces_with(const Law& law) {
     contact_moments(kin.normal, l1, l2, r.force, r.rolling_moment, pl.moment1[c], pl.moment2[c]);
   }
   const long n = static_cast<long>(p.size());
-#pragma omp parallel for schedule(static)
+  parallel_worth_it = n > parallel_threshold;
+#pragma omp parallel for schedule(static) if (parallel_worth_it)
   for (long i = 0; i < n; ++i) {
     Vec3 f = Vec3::Zero(), t = Vec3::Zero();
     for (uint32_t s = pl.offset[i]; s < pl.offset[i + 1]; ++s) {
@@ -269,7 +275,8 @@ void System::advance() {
   const double dt = numerics.dt;
   set_wall_kinematics();
   const long n = static_cast<long>(p.size());
-#pragma omp parallel for schedule(static)
+  const bool parallel_worth_it = n > parallel_threshold;
+#pragma omp parallel for schedule(static) if (parallel_worth_it)
   for (long i = 0; i < n; ++i) {
     if (p.kind[i] == Kind::grain) {
       p.v[i] += p.force[i] * (p.inv_mass[i] * dt);
@@ -327,10 +334,12 @@ double critical_time_step(const System& s) {
   const double ks_eff = dashpot_effective_stiffness(m.ks, m.beta_s);
   const bool rolling = m.has_rolling();
   std::vector<double> k_tran(p.size(), 0.0), k_rot(p.size(), 0.0);
-  const PairList& pl = s.pairs;
-  for (size_t c = 0; c < pl.size(); ++c) {
-    const uint32_t i = pl.p1[c], j = pl.p2[c];
-    const Vec3 d = p.x[j] + s.cell.image_shift(pl.image[c]) - p.x[i];
+  // Touching pairs now, found afresh so that the estimate needs no initialised system.
+  std::vector<PairCandidate> touching;
+  find_pairs(p.x, p.radius, p.kind, s.cell, 0.0, touching);
+  for (const PairCandidate& pc : touching) {
+    const uint32_t i = pc.a, j = pc.b;
+    const Vec3 d = p.x[j] + s.cell.image_shift(pc.image) - p.x[i];
     const double reach = p.radius[i] + p.radius[j];
     const double dist = d.norm();
     if (dist >= reach) continue;
