@@ -1,0 +1,153 @@
+// dem-bench: throughput of the engine on the shared benchmark packings under the shared
+// protocol (shared/bench/README.md): constant-volume Lees-Edwards simple shear at 10 1/s,
+// Table 1 material, dt = 0.2 sqrt(m_min/k_n). Neighbour rebuilds and integration are timed;
+// loading the packing and counting contacts are not.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <vector>
+
+#include "dem/measure.hpp"
+#include "dem/pipeline/packing_csv.hpp"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace {
+
+struct Run {
+  double wall_s;
+  double mean_contacts;
+  uint64_t rebuilds;
+};
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+size_t active_contacts(const dem::System& s) {
+  size_t n = 0;
+  for (const auto& h : s.pairs.history) n += h.active;
+  return n;
+}
+
+Run run_once(const dem::System& loaded, uint64_t steps, double rate) {
+  dem::System s = loaded;
+  s.cell.lees_edwards = true;
+  s.cell.shear_rate = rate;
+  s.initialize();
+  s.add_affine_velocity(dem::Vec3::Zero(), rate);
+  // Contacts are counted between timed chunks, as the mean over the run.
+  const uint64_t chunks = std::min<uint64_t>(20, std::max<uint64_t>(1, steps));
+  double wall = 0.0, contact_sum = 0.0;
+  uint64_t done = 0;
+  const uint64_t rebuilds0 = s.rebuild_count;
+  for (uint64_t c = 0; c < chunks; ++c) {
+    const uint64_t n = steps * (c + 1) / chunks - done;
+    const auto t0 = std::chrono::steady_clock::now();
+    s.run(n);
+    wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    done += n;
+    contact_sum += static_cast<double>(active_contacts(s));
+  }
+  return {wall, contact_sum / chunks, s.rebuild_count - rebuilds0};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"dem-bench: ns per particle-step and per contact-step on a shared packing"};
+  std::string packing;
+  uint64_t steps = 2000;
+  int threads = 0, repeats = 3;
+  bool json = false;
+  double rate = 10.0, skin_fraction = 0.05;
+  std::string features = "full";
+  app.add_option("--packing", packing, "packing CSV (shared/bench format)")->required();
+  app.add_option("--steps", steps, "time steps per repeat")->check(CLI::PositiveNumber);
+  app.add_option("--threads", threads, "OpenMP threads (0 = default)")->check(CLI::NonNegativeNumber);
+  app.add_option("--repeats", repeats, "repeats; the median is reported")->check(CLI::PositiveNumber);
+  app.add_option("--rate", rate, "engineering shear rate gamma_dot (1/s)");
+  app.add_option("--skin", skin_fraction, "Verlet skin as a fraction of the mean grain diameter")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--features", features,
+                 "contact law: full | no-rolling | no-dashpots | plain (neither)")
+      ->check(CLI::IsMember({"full", "no-rolling", "no-dashpots", "plain"}));
+  app.add_flag("--json", json, "print one JSON object instead of text");
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+#ifdef _OPENMP
+    if (threads > 0) omp_set_num_threads(threads);
+    threads = omp_get_max_threads();
+#else
+    threads = 1;
+#endif
+    dem::Material material;  // Table 1
+    if (features == "no-rolling" || features == "plain") material.mu_r = 0.0;
+    if (features == "no-dashpots" || features == "plain") material.beta_n = material.beta_s = 0.0;
+    dem::System loaded = dem::pipeline::read_packing_csv(packing, material);
+    double r_min = 1e300;
+    for (double r : loaded.particles.radius) r_min = std::min(r_min, r);
+    const double m_min = dem::sphere_mass(r_min, material.density);
+    loaded.numerics.dt = 0.2 * std::sqrt(m_min / material.kn);
+    loaded.numerics.skin = skin_fraction * dem::mean_grain_diameter(loaded.particles);
+
+    std::vector<double> per_particle, per_contact, walls;
+    double contacts = 0;
+    uint64_t rebuilds = 0;
+    for (int r = 0; r < repeats; ++r) {
+      const Run run = run_once(loaded, steps, rate);
+      const double ns = run.wall_s * 1e9 / static_cast<double>(steps);
+      per_particle.push_back(ns / loaded.particles.size());
+      per_contact.push_back(ns / run.mean_contacts);
+      walls.push_back(run.wall_s);
+      contacts = run.mean_contacts;
+      rebuilds = run.rebuilds;
+    }
+    const auto [pp_min, pp_max] = std::minmax_element(per_particle.begin(), per_particle.end());
+    const auto [pc_min, pc_max] = std::minmax_element(per_contact.begin(), per_contact.end());
+    if (json) {
+      nlohmann::json out = {{"packing", packing},
+                            {"particles", loaded.particles.size()},
+                            {"features", features},
+                            {"ns_per_particle_step", median(per_particle)},
+                            {"ns_per_particle_step_min", *pp_min},
+                            {"ns_per_particle_step_max", *pp_max},
+                            {"ns_per_contact_step", median(per_contact)},
+                            {"ns_per_contact_step_min", *pc_min},
+                            {"ns_per_contact_step_max", *pc_max},
+                            {"contacts", contacts},
+                            {"steps", steps},
+                            {"repeats", repeats},
+                            {"wall_s", median(walls)},
+                            {"rebuilds", rebuilds},
+                            {"dt_s", loaded.numerics.dt},
+                            {"skin_m", loaded.numerics.skin},
+                            {"threads", threads}};
+      std::cout << out.dump(2) << "\n";
+    } else {
+      std::printf("%s: %zu particles, %.0f contacts (mean), %llu steps x %d repeats, %d threads, "
+                  "features %s, %llu rebuilds\n",
+                  packing.c_str(), loaded.particles.size(), contacts,
+                  static_cast<unsigned long long>(steps), repeats, threads, features.c_str(),
+                  static_cast<unsigned long long>(rebuilds));
+      std::printf("  ns per particle-step: %.1f (min %.1f, max %.1f)\n", median(per_particle), *pp_min,
+                  *pp_max);
+      std::printf("  ns per contact-step:  %.1f (min %.1f, max %.1f)\n", median(per_contact), *pc_min,
+                  *pc_max);
+      std::printf("  wall time per repeat: %.3f s\n", median(walls));
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "dem-bench: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,63 @@
+// Same inputs give the same bits whatever the thread count (no atomics, fixed reduction order).
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "scene_helpers.hpp"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace dem {
+namespace {
+
+template <class T>
+bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
+}
+
+System sheared_run(int threads, int steps) {
+#ifdef _OPENMP
+  omp_set_num_threads(threads);
+#else
+  (void)threads;
+#endif
+  Material m;
+  System s = test::load_bench_packing(test::bench_path("packing_N4000.csv"), m);
+  s.cell.lees_edwards = true;
+  s.cell.shear_rate = 200.0;  // fast, so that the run includes neighbour rebuilds
+  s.numerics.skin = 1e-5;
+  s.numerics.dt = 7.5e-8;
+  s.initialize();
+  s.add_affine_velocity(Vec3::Zero(), s.cell.shear_rate);
+  s.run(steps);
+  return s;
+}
+
+TEST(Determinism, OneAndTwoThreadsGiveIdenticalBits) {
+  const System one = sheared_run(1, 400);
+  const System two = sheared_run(2, 400);
+#ifdef _OPENMP
+  omp_set_num_threads(omp_get_num_procs());
+#endif
+  EXPECT_GT(one.rebuild_count, 1u);
+  EXPECT_TRUE(same_bits(one.particles.x, two.particles.x));
+  EXPECT_TRUE(same_bits(one.particles.v, two.particles.v));
+  EXPECT_TRUE(same_bits(one.particles.w, two.particles.w));
+  EXPECT_TRUE(same_bits(one.particles.force, two.particles.force));
+  EXPECT_TRUE(same_bits(one.pairs.p1, two.pairs.p1));
+  EXPECT_TRUE(same_bits(one.pairs.p2, two.pairs.p2));
+  const auto a = one.stored_contacts(), b = two.stored_contacts();
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t c = 0; c < a.size(); ++c) {
+    ASSERT_TRUE(a[c].key == b[c].key);
+    ASSERT_EQ(std::memcmp(a[c].history.shear_force.data(), b[c].history.shear_force.data(),
+                          3 * sizeof(double)), 0);
+    ASSERT_EQ(std::memcmp(a[c].history.rolling_moment.data(), b[c].history.rolling_moment.data(),
+                          3 * sizeof(double)), 0);
+  }
+}
+
+}  // namespace
+}  // namespace dem
