@@ -1,0 +1,47 @@
+# Entry points for users and CI. The build itself is CMake (Release by default).
+#   make          install missing packages, build, run the default job
+#   make test     build and run every test (CTest)
+#   make test-sanitize   unit tests under AddressSanitizer + UndefinedBehaviorSanitizer
+#   make bench    benchmark suite on the shared packings
+PYTHON ?= /usr/bin/python3
+BUILD ?= build
+JOBS ?= $(shell nproc 2>/dev/null || echo 2)
+SHARED ?= $(abspath ../shared)
+BENCH_STEPS ?= 2000
+
+.PHONY: all deps build test test-sanitize bench demo clean format
+
+all: demo
+
+deps:
+	@scripts/install-deps
+
+$(BUILD)/CMakeCache.txt: | deps
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release
+
+build: deps $(BUILD)/CMakeCache.txt
+	cmake --build $(BUILD) -j $(JOBS)
+
+test: build
+	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
+
+test-sanitize: deps
+	cmake -S . -B $(BUILD)-sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDEM_SANITIZE=ON
+	cmake --build $(BUILD)-sanitize -j $(JOBS) --target engine_tests pipeline_tests
+	ctest --test-dir $(BUILD)-sanitize --output-on-failure -j $(JOBS)
+
+# The default job until the experiment DAG lands: a short benchmark of the engine on the
+# shared 4,000-grain packing (constant-volume Lees-Edwards shear, Table 1 law).
+demo: build
+	$(BUILD)/bin/dem-bench --packing $(SHARED)/bench/packing_N4000.csv --steps 500 --repeats 1
+
+bench: build
+	@for p in packing_N4000 packing_N20000; do for t in 1 2; do \
+	  $(BUILD)/bin/dem-bench --packing $(SHARED)/bench/$$p.csv --steps $(BENCH_STEPS) --threads $$t; \
+	done; done
+
+format:
+	clang-format -i $$(git ls-files '*.cpp' '*.hpp')
+
+clean:
+	rm -rf $(BUILD) $(BUILD)-sanitize
