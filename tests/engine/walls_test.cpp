@@ -43,9 +43,9 @@ TEST(Walls, WallStressEqualsLoveStressForAGrainInEquilibrium) {
   const double expected = s.material.kn * overlap / area;
   EXPECT_NEAR(meas.wall_sigma_zz, expected, 1e-12 * expected);
   // The Love volume ends at the pebbles' surfaces, the lever arms at the middle of the
-  // overlaps: the two differ by delta/(2R) = 1.5e-3 here, as in any packing at this stress.
+  // overlaps: the two differ by about delta/(2R) = 1.5e-3 here, as in any packing at this stress.
   const double rg = 1e-4;
-  EXPECT_NEAR(meas.stress(2, 2), expected * (1 + overlap / (2 * rg)), 1e-9 * expected);
+  EXPECT_NEAR(meas.stress(2, 2), expected * (rg - overlap / 2) / (rg - overlap), 1e-9 * expected);
   EXPECT_EQ(meas.wall_contacts, 2u);
   EXPECT_NEAR(s.particles.force[2].norm(), 0.0, 1e-12 * s.material.kn * overlap);
 }
