@@ -5,6 +5,6 @@ target_include_directories(dem_pipeline PUBLIC include)
 target_compile_definitions(dem_pipeline PRIVATE DEM_GIT_DESCRIBE="${DEM_GIT_DESCRIBE}"
   DEM_COMPILER="${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}"
   DEM_BUILD_FLAGS="${CMAKE_BUILD_TYPE} ${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_RELEASE}")
-target_link_libraries(dem_pipeline PUBLIC dem_engine nlohmann_json::nlohmann_json spdlog::spdlog
+target_link_libraries(dem_pipeline PUBLIC dem_engine nlohmann_json::nlohmann_json spdlog::spdlog CLI11::CLI11
   ${HDF5_C_LIBRARIES} OpenSSL::Crypto)
 target_include_directories(dem_pipeline PUBLIC ${HDF5_INCLUDE_DIRS})

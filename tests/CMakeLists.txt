@@ -7,7 +7,7 @@ function(dem_test_folder name folder)
     target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
     target_compile_definitions(${name} PRIVATE DEM_SHARED_DIR="${CMAKE_SOURCE_DIR}/../shared"
       DEM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" DEM_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${folder})
+    gtest_discover_tests(${name} TEST_PREFIX "${folder}." DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${folder})
   endif()
 endfunction()
 

@@ -24,7 +24,6 @@ Measurements measure(const System& s) {
   const PairList& pl = s.pairs;
   const Material& mat = s.material;
   const double volume = s.volume();
-  Mat3 love = Mat3::Zero();
   std::vector<uint32_t> contacts_of(p.size(), 0);
   size_t sliding = 0, rolling = 0, sliding_tol = 0, rolling_tol = 0;
   double fsum = 0.0;
@@ -48,8 +47,6 @@ Measurements measure(const System& s) {
     ++fcount;
     const bool gi = p.kind[i] == Kind::grain, gj = p.kind[j] == Kind::grain;
     if (gi && gj) {
-      // Particle form of Love-Weber: for a grain pair it is branch (x) force on 2.
-      love += branch * pl.force[c].transpose();
       if (fn > 0.0) {
         ++out.grain_contacts;
         ++contacts_of[i];
@@ -60,20 +57,14 @@ Measurements measure(const System& s) {
         rolling_tol += mat.has_rolling() && h.rolling_moment.norm() >= (1 - tol) * mat.mu_r * rbar * fn;
       }
     } else {
-      // Grain against a wall pebble: only the grain's side is inside the specimen.
       const uint32_t g = gi ? i : j;
-      const Vec3 n = branch / branch.norm();
-      const double lever = p.radius[g] - 0.5 * overlap;
-      const Vec3 arm = gi ? Vec3(lever * n) : Vec3(-lever * n);  // x_c - x_grain
-      const Vec3 f_on_grain = gi ? Vec3(-pl.force[c]) : pl.force[c];
-      love -= arm * f_on_grain.transpose();
       if (fn > 0.0) {
         ++out.wall_contacts;
         ++contacts_of[g];
       }
     }
   }
-  const Mat3 sym = 0.5 * (love + love.transpose()) / volume;
+  const Mat3 sym = love_stress(s);
   out.stress = sym;
   out.p = sym.trace() / 3.0;
   out.tau = -sym(0, 2);
@@ -118,6 +109,37 @@ Measurements measure(const System& s) {
     out.rolling_fraction_tol = rolling_tol / nc;
   }
   return out;
+}
+
+}  // namespace dem
+
+namespace dem {
+
+// Particle form of Love-Weber, sigma = -(1/V) sum_p sum_c (x_c - x_p) (x) f_c->p over grains:
+// branch (x) force-on-2 for a grain pair; only the grain's side of a grain-pebble contact,
+// since the pebbles are the boundary.
+Mat3 love_stress(const System& s) {
+  const Particles& p = s.particles;
+  const PairList& pl = s.pairs;
+  Mat3 love = Mat3::Zero();
+  for (size_t c = 0; c < pl.size(); ++c) {
+    if (!pl.history[c].active) continue;
+    const uint32_t i = pl.p1[c], j = pl.p2[c];
+    const Vec3 branch = p.x[j] + s.cell.image_shift(pl.image[c]) - p.x[i];
+    const bool gi = p.kind[i] == Kind::grain, gj = p.kind[j] == Kind::grain;
+    if (gi && gj) {
+      love += branch * pl.force[c].transpose();
+    } else {
+      const double dist = branch.norm();
+      const uint32_t g = gi ? i : j;
+      const double lever = p.radius[g] - 0.5 * (p.radius[i] + p.radius[j] - dist);
+      const Vec3 n = branch / dist;
+      const Vec3 arm = gi ? Vec3(lever * n) : Vec3(-lever * n);
+      const Vec3 f_on_grain = gi ? Vec3(-pl.force[c]) : pl.force[c];
+      love -= arm * f_on_grain.transpose();
+    }
+  }
+  return 0.5 * (love + love.transpose()) / s.volume();
 }
 
 }  // namespace dem

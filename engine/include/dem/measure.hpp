@@ -39,3 +39,9 @@ double inertial_number(double strain_rate, double mean_diameter, double density,
 double mean_grain_diameter(const Particles& p);
 
 }  // namespace dem
+
+namespace dem {
+// Only the Love-Weber stress (symmetric, compression-positive, Pa): cheap enough for a servo
+// that reads it every few steps.
+Mat3 love_stress(const System& s);
+}  // namespace dem

@@ -1,0 +1,34 @@
+#pragma once
+// Strain-rate control of the boundaries: the periodic cell's lateral lengths, the walls'
+// separation and their simple shear (or the Lees-Edwards shear of a fully periodic cell).
+#include "dem/system.hpp"
+
+namespace dem {
+
+struct BoundaryRates {
+  Vec3 normal = Vec3::Zero();  // 1/s, extension-positive true strain rate per axis
+  double shear = 0.0;          // 1/s, engineering shear rate d(gamma_zx)/dt
+};
+
+// The rates the boundaries are moving at now.
+BoundaryRates current_rates(const System& s);
+
+// Sets the boundary motion. With walls, x and y are the periodic cell and z is the wall gap:
+// the top wall moves at (+gamma_dot H/2, 0, +eps_z H/2), the bottom at the opposite. Without
+// walls the cell deforms (Lees-Edwards for the shear). When `affine` is set, the change of the
+// homogeneous velocity field is added to every grain, so a new rate starts as uniform motion
+// rather than as a wave from the boundaries.
+void set_rates(System& s, const BoundaryRates& rates, bool affine);
+
+// Engineering shear strain of the boundaries relative to a reference shear displacement
+// (m): (u_top - u_bottom - reference)/H with walls, (offset - reference)/Lz without.
+double shear_displacement(const System& s);
+double shear_strain(const System& s, double reference_displacement);
+// Height that the shear strain refers to (wall gap, or Lz).
+double shear_height(const System& s);
+
+// Diagonal stiffness of the Love stress to an affine strain, K_ii = (1/V) sum k_n (l_i n_i)^2
+// (Pa per unit strain): scales the gain of a stress servo.
+Vec3 affine_stiffness(const System& s);
+
+}  // namespace dem

@@ -1,0 +1,61 @@
+#include "dem/boundary_control.hpp"
+
+namespace dem {
+
+double shear_height(const System& s) {
+  return s.walls.present() ? s.walls.gap() : s.cell.lengths.z();
+}
+
+BoundaryRates current_rates(const System& s) {
+  BoundaryRates r;
+  if (s.walls.present()) {
+    const double h = shear_height(s);
+    r.normal = Vec3(s.cell.strain_rate.x(), s.cell.strain_rate.y(),
+                    (s.walls.top().velocity.z() - s.walls.bottom().velocity.z()) / h);
+    r.shear = (s.walls.top().velocity.x() - s.walls.bottom().velocity.x()) / h;
+  } else {
+    r.normal = s.cell.strain_rate;
+    r.shear = s.cell.lees_edwards ? s.cell.shear_rate : 0.0;
+  }
+  return r;
+}
+
+void set_rates(System& s, const BoundaryRates& rates, bool affine) {
+  const BoundaryRates before = current_rates(s);
+  if (s.walls.present()) {
+    const double h = shear_height(s);
+    s.cell.strain_rate = Vec3(rates.normal.x(), rates.normal.y(), 0.0);
+    const Vec3 half(0.5 * rates.shear * h, 0.0, 0.5 * rates.normal.z() * h);
+    s.walls.top().velocity = half;
+    s.walls.bottom().velocity = -half;
+  } else {
+    s.cell.strain_rate = rates.normal;
+    if (rates.shear != 0.0) s.cell.lees_edwards = true;
+    s.cell.shear_rate = rates.shear;
+  }
+  if (affine) s.add_affine_velocity(rates.normal - before.normal, rates.shear - before.shear);
+}
+
+double shear_displacement(const System& s) {
+  if (s.walls.present()) return s.walls.top().displacement.x() - s.walls.bottom().displacement.x();
+  return s.cell.shear_offset;
+}
+
+double shear_strain(const System& s, double reference_displacement) {
+  return (shear_displacement(s) - reference_displacement) / shear_height(s);
+}
+
+Vec3 affine_stiffness(const System& s) {
+  const Particles& p = s.particles;
+  const PairList& pl = s.pairs;
+  Vec3 k = Vec3::Zero();
+  for (size_t c = 0; c < pl.size(); ++c) {
+    if (!pl.history[c].active) continue;
+    const Vec3 l = p.x[pl.p2[c]] + s.cell.image_shift(pl.image[c]) - p.x[pl.p1[c]];
+    const Vec3 n = l.normalized();
+    k += s.material.kn * l.cwiseProduct(n).cwiseAbs2();
+  }
+  return k / s.volume();
+}
+
+}  // namespace dem

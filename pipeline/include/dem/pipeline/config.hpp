@@ -1,0 +1,134 @@
+#pragma once
+// Validated experiment configuration: a small schema facility (typed keys with ranges, defaults
+// and docs), the reader of experiment JSON files with `--set dotted.key=JSON` overrides, and
+// the experiment schema itself. Every failure is a ConfigError with a one-line message that
+// names the source and the dotted key.
+#include <cstddef>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "dem/material.hpp"
+
+namespace dem::pipeline {
+
+// Every configuration failure. The message is forced onto one printable line (control and
+// non-ASCII bytes are escaped as \xNN), because stages print it as their one-line reason.
+class ConfigError : public std::runtime_error {
+ public:
+  explicit ConfigError(const std::string& message);
+};
+
+enum class ValueType { number, integer, boolean, string, object, number_array, string_array };
+std::string_view type_name(ValueType type);
+
+// One key of a schema. Build it with the fluent setters:
+//   schema.add("material.kn", ValueType::number, "normal stiffness (N/m)").greater_than(0);
+struct KeySpec {
+  std::string key;  // dotted path, e.g. "material.kn"
+  ValueType type = ValueType::number;
+  std::string doc;  // one line, with units
+  bool required = false;
+  nlohmann::json default_value;  // null: no default (objects default to {})
+  // Numbers and integers, and each element of a number array.
+  std::optional<double> min, max;
+  bool min_exclusive = false, max_exclusive = false;
+  std::vector<std::string> allowed;   // strings and string-array elements; empty = any
+  std::optional<std::size_t> length;  // arrays: exact element count
+
+  KeySpec& require();
+  KeySpec& default_to(nlohmann::json value);
+  KeySpec& greater_than(double bound);
+  KeySpec& at_least(double bound);
+  KeySpec& less_than(double bound);
+  KeySpec& at_most(double bound);
+  KeySpec& one_of(std::vector<std::string> values);
+  KeySpec& elements(std::size_t count);
+
+  // The range or choice rule in words ("> 0", "in [0, 1)", "one of 'a', 'b'"); empty if none.
+  std::string rule_text() const;
+};
+
+// A rule across keys, checked on the resolved configuration (all defaults present). Returns
+// an error message that names the keys involved, or nullopt when the rule holds.
+using CrossRule = std::function<std::optional<std::string>(const nlohmann::json& resolved)>;
+
+class Schema {
+ public:
+  // Declares a key. Its parent ("a" for "a.b") must already be declared as an object, so
+  // keys are kept in an order where sections come before their members. Throws
+  // std::logic_error on a duplicate or an undeclared parent (a programming error).
+  KeySpec& add(std::string dotted_key, ValueType type, std::string doc);
+  void add_rule(CrossRule rule);
+
+  const KeySpec* find(std::string_view dotted_key) const;
+  const std::deque<KeySpec>& keys() const { return keys_; }
+
+  // The known key nearest to an unknown one (edit distance <= 2, else the same last segment
+  // in another section), if any.
+  std::optional<std::string> suggest(std::string_view unknown_key) const;
+
+  // Checks a configuration and returns it with every default filled in: numbers as doubles,
+  // integers as int64 (3.0 becomes 3). Unknown keys are reported first, then keys in
+  // declaration order, then the cross rules. Errors read "<source>: <problem>".
+  nlohmann::json resolve(const nlohmann::json& config,
+                         std::string_view source = "configuration") const;
+
+  // Checks one value against one key (the override path): returns the normalised value.
+  nlohmann::json check(const KeySpec& spec, const nlohmann::json& value,
+                       std::string_view source) const;
+
+  // Markdown table of every key: key, type, default, rule, doc (for the README and --help).
+  std::string reference() const;
+
+ private:
+  std::deque<KeySpec> keys_;  // deque: references handed out by add() stay valid
+  std::map<std::string, std::size_t, std::less<>> index_;
+  std::vector<CrossRule> rules_;
+};
+
+// Deeper nesting than this is refused before parsing: the schema needs three levels, and
+// recursive consumers of the tree (dump, our walk) must never see thousands.
+inline constexpr int kMaxJsonDepth = 64;
+
+// Parses JSON text. Errors name the source and line:column; invalid UTF-8, excess nesting
+// and any other failure of the parser become ConfigError.
+nlohmann::json parse_json_text(std::string_view text, std::string_view source);
+// Reads and parses a file; the source in messages is the path.
+nlohmann::json read_json_file(const std::string& path);
+
+// Applies "dotted.key=JSON" to config: the key must be in the schema and the value must be
+// valid JSON of the key's type and range. Errors name the override.
+void apply_override(nlohmann::json& config, std::string_view assignment);
+void apply_override(nlohmann::json& config, std::string_view assignment, const Schema& schema);
+
+// The experiment file: sections material, numerics, specimen, consolidation,
+// reconsolidation, cyclic, branches, monotonic, run (see reference() for every key).
+const Schema& experiment_schema();
+// experiment_schema().resolve(config, source).
+nlohmann::json resolve(const nlohmann::json& config, std::string_view source = "configuration");
+// Reads path, applies the overrides in order, resolves: what a stage's --config/--set give.
+nlohmann::json load_experiment(const std::string& path,
+                               const std::vector<std::string>& overrides = {});
+
+// Typed reads of a resolved configuration. A missing key or a wrong type is a ConfigError
+// naming the key (it means the configuration was not resolved with the expected schema).
+const nlohmann::json& value_at(const nlohmann::json& resolved, std::string_view dotted_key);
+double number_at(const nlohmann::json& resolved, std::string_view dotted_key);
+std::int64_t integer_at(const nlohmann::json& resolved, std::string_view dotted_key);
+bool flag_at(const nlohmann::json& resolved, std::string_view dotted_key);
+std::string string_at(const nlohmann::json& resolved, std::string_view dotted_key);
+std::vector<double> numbers_at(const nlohmann::json& resolved, std::string_view dotted_key);
+std::vector<std::string> strings_at(const nlohmann::json& resolved, std::string_view dotted_key);
+
+// The contact-law coefficients of the `material` section, checked by dem::validate.
+dem::Material material_from(const nlohmann::json& resolved);
+
+}  // namespace dem::pipeline

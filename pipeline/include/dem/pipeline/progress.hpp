@@ -1,0 +1,24 @@
+#pragma once
+// Progress lines on stderr for long runs: percent, the stage's own numbers, and an ETA, at
+// most every `interval_s` seconds.
+#include <chrono>
+#include <string>
+
+namespace dem::pipeline {
+
+class Progress {
+ public:
+  explicit Progress(std::string stage, double interval_s = 5.0);
+  // fraction in [0, 1]; `detail` is printed as is (e.g. "gamma=-1.2% p'=45 kPa").
+  void update(double fraction, const std::string& detail, bool force = false);
+
+ private:
+  std::string stage_;
+  double interval_s_;
+  std::chrono::steady_clock::time_point start_, last_;
+  bool printed_ = false;
+};
+
+std::string format_duration(double seconds);
+
+}  // namespace dem::pipeline

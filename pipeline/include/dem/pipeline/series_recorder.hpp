@@ -1,0 +1,35 @@
+#pragma once
+// The sampled time series every stage records: one row per sampling step, the same columns in
+// every stage so that a lineage's series concatenate.
+#include <string>
+#include <vector>
+
+#include "dem/measure.hpp"
+#include "dem/pipeline/checkpoint.hpp"
+
+namespace dem::pipeline {
+
+// Column names, units in the README: step, time (s), strain_zx (-), stresses (Pa,
+// compression-positive), energies (J), rates (1/s).
+const std::vector<std::string>& series_columns();
+
+struct SampleContext {
+  double strain_zx = 0.0;      // engineering shear strain of the stage's convention
+  double shear_rate = 0.0;     // 1/s, current boundary shear rate
+  double inertial_number = 0.0;
+};
+
+class SeriesRecorder {
+ public:
+  explicit SeriesRecorder(std::string stage_name);
+  // Measures `s` (forces must be current) and appends one row; returns the measurements.
+  const dem::Measurements& record(const dem::System& s, const SampleContext& context);
+  CheckpointExtras::Series& series() { return series_; }
+  const dem::Measurements& last() const { return last_; }
+
+ private:
+  CheckpointExtras::Series series_;
+  dem::Measurements last_;
+};
+
+}  // namespace dem::pipeline

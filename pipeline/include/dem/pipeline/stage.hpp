@@ -1,0 +1,58 @@
+#pragma once
+// The common main of every loading stage: command line (the fixed CLI contract of design.md),
+// configuration, input checkpoint, the stage's protocol, the output checkpoint and the
+// provenance event. A stage is a small StageSpec; everything else is done here once.
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "dem/pipeline/checkpoint.hpp"
+
+namespace dem::pipeline {
+
+// What a stage's protocol works on.
+struct StageRun {
+  std::string stage;                         // e.g. "cyclic"
+  nlohmann::json config;                     // the fully resolved experiment configuration
+  nlohmann::json arguments;                  // stage-specific arguments, as recorded
+  std::optional<LoadedCheckpoint> input;     // absent for stages that create a state
+  dem::System system;                        // the state to advance (the input's, if any)
+  CheckpointExtras extras;                   // carried forward; the stage adds its series
+  std::string output_kind;                   // set by the protocol
+  uint64_t steps_run = 0;                    // set by the protocol
+  nlohmann::json summary = nlohmann::json::object();  // stage results for the event
+};
+
+struct StageSpec {
+  std::string executable;   // e.g. "dem-cyclic"
+  std::string stage;        // e.g. "cyclic"
+  std::string description;  // one line for --help
+  bool needs_input = true;
+  std::vector<std::string> accepted_kinds;  // kinds of input checkpoint the stage accepts
+  // Adds stage-specific options; returns a function that reports them as JSON afterwards.
+  std::function<std::function<nlohmann::json()>(CLI::App&)> add_options;
+  // Optional check of the stage arguments against the configuration before anything runs.
+  std::function<void(const StageRun&)> validate;
+  std::function<void(StageRun&)> protocol;
+};
+
+// Runs a stage; returns the process exit code (0 success, 1 failure, 2 bad command line).
+int stage_main(int argc, char** argv, const StageSpec& spec);
+
+// Helpers for protocols.
+int configured_threads(const nlohmann::json& config);
+// Sets the material and numerics of the run's system from the configuration: skin from
+// skin_fraction x mean diameter, density scaling, and dt = dt_factor x critical estimate. An
+// input whose time step was set with the same dt_factor and density scaling keeps it, so a
+// stage split into two runs steps exactly as one. Refuses a dt_factor above 1 unless
+// numerics.force_dt is set, naming both time steps. Records the basis in the controller.
+void apply_numerics(StageRun& run);
+// The contact-law identity recorded in /model.
+nlohmann::json model_identity(const dem::Material& m);
+std::string utc_now();
+
+}  // namespace dem::pipeline

@@ -1,0 +1,962 @@
+#include "dem/pipeline/config.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <sstream>
+
+namespace dem::pipeline {
+
+using nlohmann::json;
+
+namespace {
+
+// One printable line: stages print the message as their single line on stderr, and a key or
+// a parser excerpt from a hostile file may hold newlines or broken UTF-8.
+std::string one_printable_line(std::string_view text) {
+  std::string out;
+  out.reserve(text.size());
+  for (unsigned char c : text) {
+    if (c >= 0x20 && c < 0x7f) {
+      out.push_back(static_cast<char>(c));
+    } else {
+      static constexpr char hex[] = "0123456789abcdef";
+      out += "\\x";
+      out.push_back(hex[c >> 4]);
+      out.push_back(hex[c & 0xf]);
+    }
+  }
+  return out.empty() ? std::string("configuration error") : out;
+}
+
+std::string format_number(double value) {
+  char buffer[64];
+  const auto result =
+      std::to_chars(buffer, buffer + sizeof buffer, value, std::chars_format::general);
+  return std::string(buffer, result.ptr);
+}
+
+std::string in_quotes(std::string_view key) {
+  return "'" + std::string(key) + "'";
+}
+
+// "string \"NaN\"", "number 2.5", "array of 3 elements": never dumps containers, whose depth
+// is not ours to trust, and cuts long strings.
+std::string describe_value(const json& value) {
+  constexpr std::size_t max_chars = 40;
+  switch (value.type()) {
+    case json::value_t::null:
+      return "null";
+    case json::value_t::boolean:
+      return value.get<bool>() ? "boolean true" : "boolean false";
+    case json::value_t::string: {
+      const auto& s = value.get_ref<const std::string&>();
+      std::string shown = s.size() > max_chars ? s.substr(0, max_chars) + "..." : s;
+      return "string \"" + shown + "\"";
+    }
+    case json::value_t::number_integer:
+      return "integer " + std::to_string(value.get<std::int64_t>());
+    case json::value_t::number_unsigned:
+      return "integer " + std::to_string(value.get<std::uint64_t>());
+    case json::value_t::number_float:
+      return "number " + format_number(value.get<double>());
+    case json::value_t::array:
+      return "array of " + std::to_string(value.size()) + " elements";
+    case json::value_t::object:
+      return "object";
+    default:
+      return "binary value";
+  }
+}
+
+// The value as written in a range message ("= 2.5").
+std::string scalar_text(const json& value) {
+  if (value.is_number_float()) return format_number(value.get<double>());
+  if (value.is_number_unsigned()) return std::to_string(value.get<std::uint64_t>());
+  if (value.is_number_integer()) return std::to_string(value.get<std::int64_t>());
+  return describe_value(value);
+}
+
+std::vector<std::string> split_dotted(std::string_view dotted) {
+  std::vector<std::string> parts;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t dot = dotted.find('.', start);
+    parts.emplace_back(
+        dotted.substr(start, dot == std::string_view::npos ? dotted.npos : dot - start));
+    if (dot == std::string_view::npos) break;
+    start = dot + 1;
+  }
+  return parts;
+}
+
+std::string parent_of(std::string_view dotted) {
+  const std::size_t dot = dotted.rfind('.');
+  return dot == std::string_view::npos ? std::string() : std::string(dotted.substr(0, dot));
+}
+
+std::string last_segment(std::string_view dotted) {
+  const std::size_t dot = dotted.rfind('.');
+  return std::string(dot == std::string_view::npos ? dotted : dotted.substr(dot + 1));
+}
+
+// The member at a dotted path, or nullptr if any level is missing or not an object.
+template <class Json>
+Json* find_path(Json& root, std::string_view dotted) {
+  Json* node = &root;
+  for (const std::string& part : split_dotted(dotted)) {
+    if (!node->is_object()) return nullptr;
+    const auto it = node->find(part);
+    if (it == node->end()) return nullptr;
+    node = &*it;
+  }
+  return node;
+}
+
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t above = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] != b[j - 1])});
+      diagonal = above;
+    }
+  }
+  return row[b.size()];
+}
+
+bool in_range(const KeySpec& spec, double v) {
+  if (spec.min && (spec.min_exclusive ? !(v > *spec.min) : !(v >= *spec.min))) return false;
+  if (spec.max && (spec.max_exclusive ? !(v < *spec.max) : !(v <= *spec.max))) return false;
+  return true;
+}
+
+std::string range_problem(std::string_view key, const json& value, const KeySpec& spec) {
+  return "key " + in_quotes(key) + " = " + scalar_text(value) + " is out of range: must be " +
+         spec.rule_text();
+}
+
+std::string type_problem(std::string_view key, std::string_view expected, const json& value) {
+  return "key " + in_quotes(key) + " must be " + std::string(expected) + ", got " +
+         describe_value(value);
+}
+
+// Checks a number (or a number-array element) named key; on success writes the double.
+std::string check_number(const KeySpec& spec, std::string_view key, const json& value, json& out) {
+  if (!value.is_number()) return type_problem(key, "a number", value);
+  const double v = value.get<double>();
+  if (!std::isfinite(v))
+    return "key " + in_quotes(key) + " = " + scalar_text(value) +
+           " is out of range: must be a finite number";
+  if (!in_range(spec, v)) return range_problem(key, value, spec);
+  out = v;
+  return {};
+}
+
+std::string check_integer(const KeySpec& spec, std::string_view key, const json& value, json& out) {
+  if (!value.is_number()) return type_problem(key, "an integer", value);
+  constexpr double two_to_63 = 9223372036854775808.0;
+  std::int64_t v = 0;
+  if (value.is_number_float()) {
+    const double d = value.get<double>();
+    if (!std::isfinite(d))
+      return "key " + in_quotes(key) + " = " + scalar_text(value) +
+             " is out of range: must be a finite integer";
+    if (d != std::floor(d)) return type_problem(key, "an integer", value);
+    if (!in_range(spec, d)) return range_problem(key, value, spec);
+    if (!(d >= -two_to_63 && d < two_to_63))
+      return "key " + in_quotes(key) + " = " + scalar_text(value) +
+             " is out of range: must fit a 64-bit signed integer";
+    v = static_cast<std::int64_t>(d);
+  } else if (value.is_number_unsigned()) {
+    const std::uint64_t u = value.get<std::uint64_t>();
+    if (u > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
+      return "key " + in_quotes(key) + " = " + scalar_text(value) +
+             " is out of range: must fit a 64-bit signed integer";
+    v = static_cast<std::int64_t>(u);
+  } else {
+    v = value.get<std::int64_t>();
+  }
+  if (!in_range(spec, static_cast<double>(v))) return range_problem(key, value, spec);
+  out = v;
+  return {};
+}
+
+std::string check_string(const KeySpec& spec, std::string_view key, const json& value, json& out) {
+  if (!value.is_string()) return type_problem(key, "a string", value);
+  const auto& s = value.get_ref<const std::string&>();
+  if (!spec.allowed.empty() &&
+      std::find(spec.allowed.begin(), spec.allowed.end(), s) == spec.allowed.end())
+    return "key " + in_quotes(key) + " = " + describe_value(value) + " is out of range: must be " +
+           spec.rule_text();
+  out = s;
+  return {};
+}
+
+// Returns an empty string when value fits spec, with the normalised value in out.
+std::string check_value(const KeySpec& spec, const json& value, json& out) {
+  const std::string& key = spec.key;
+  switch (spec.type) {
+    case ValueType::number:
+      return check_number(spec, key, value, out);
+    case ValueType::integer:
+      return check_integer(spec, key, value, out);
+    case ValueType::boolean:
+      if (!value.is_boolean()) return type_problem(key, "a boolean (true or false)", value);
+      out = value;
+      return {};
+    case ValueType::string:
+      return check_string(spec, key, value, out);
+    case ValueType::object:
+      if (!value.is_object()) return type_problem(key, "an object (a section)", value);
+      out = json::object();
+      return {};
+    case ValueType::number_array:
+    case ValueType::string_array: {
+      const bool numbers = spec.type == ValueType::number_array;
+      if (!value.is_array())
+        return type_problem(key, numbers ? "an array of numbers" : "an array of strings", value);
+      if (spec.length && value.size() != *spec.length)
+        return "key " + in_quotes(key) + " must have " + std::to_string(*spec.length) +
+               " elements, got " + std::to_string(value.size());
+      out = json::array();
+      for (std::size_t i = 0; i < value.size(); ++i) {
+        const std::string element_key = key + "[" + std::to_string(i) + "]";
+        json element;
+        std::string problem = numbers ? check_number(spec, element_key, value[i], element)
+                                      : check_string(spec, element_key, value[i], element);
+        if (!problem.empty()) return problem;
+        out.push_back(std::move(element));
+      }
+      return {};
+    }
+  }
+  return "key " + in_quotes(key) + " has an unknown schema type";
+}
+
+[[noreturn]] void fail(std::string_view source, const std::string& problem) {
+  throw ConfigError(std::string(source) + ": " + problem);
+}
+
+// Refuses deep nesting before nlohmann builds the tree: its parser is iterative, but dump()
+// and our walk recurse. Tracks strings the way the JSON lexer does, so brackets inside
+// strings do not count; on malformed text the parser reports its own error instead.
+void check_nesting(std::string_view text, std::string_view source) {
+  int depth = 0;
+  bool in_string = false, escaped = false;
+  std::size_t line = 1, line_start = 0;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '\n') {
+      ++line;
+      line_start = i + 1;
+    }
+    if (in_string) {
+      if (escaped) {
+        escaped = false;
+      } else if (c == '\\') {
+        escaped = true;
+      } else if (c == '"') {
+        in_string = false;
+      }
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxJsonDepth)
+        fail(std::string(source) + ":" + std::to_string(line) + ":" +
+                 std::to_string(i - line_start + 1),
+             "JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+}
+
+// nlohmann reports the count of bytes read up to and including the offending one.
+std::pair<std::size_t, std::size_t> line_and_column(std::string_view text, std::size_t byte) {
+  const std::size_t offending = std::min(byte > 0 ? byte - 1 : 0, text.size());
+  std::size_t line = 1, line_start = 0;
+  for (std::size_t i = 0; i < offending; ++i)
+    if (text[i] == '\n') {
+      ++line;
+      line_start = i + 1;
+    }
+  return {line, offending - line_start + 1};
+}
+
+// "[json.exception.parse_error.101] parse error at line 1, column 2: syntax error ..." ->
+// "syntax error ...": we give our own position, computed from the byte offset.
+std::string parser_reason(const std::string& what) {
+  const std::size_t bracket = what.find(']');
+  const std::size_t colon = what.find(": ", bracket == std::string::npos ? 0 : bracket);
+  std::string reason = colon != std::string::npos     ? what.substr(colon + 2)
+                       : bracket != std::string::npos ? what.substr(bracket + 1)
+                                                      : what;
+  reason.erase(0, reason.find_first_not_of(' '));
+  return reason;
+}
+
+void add_consolidation_section(Schema& s, const std::string& section, const std::string& doc) {
+  s.add(section, ValueType::object, doc);
+  s.add(section + ".p_target", ValueType::number, "target mean stress p (Pa)")
+      .greater_than(0)
+      .default_to(1e5);
+  s.add(section + ".tolerance", ValueType::number,
+        "relative stress tolerance |p/p_target - 1| that counts as reached (dimensionless)")
+      .greater_than(0)
+      .default_to(5e-3);
+  s.add(section + ".max_strain_rate", ValueType::number,
+        "largest servo strain rate of a cell axis or the wall gap (1/s)")
+      .greater_than(0)
+      .default_to(1.0);
+  s.add(section + ".gain", ValueType::number,
+        "servo gain alpha: fraction of the stress error corrected per control step "
+        "(dimensionless)")
+      .greater_than(0)
+      .at_most(1)
+      .default_to(0.3);
+  s.add(section + ".unbalanced_ratio", ValueType::number,
+        "equilibrium criterion: mean unbalanced force / mean contact force (dimensionless)")
+      .greater_than(0)
+      .default_to(1e-4);
+  s.add(section + ".hold_steps", ValueType::integer,
+        "steps the stress and equilibrium criteria must hold before the stage ends (steps)")
+      .at_least(0)
+      .default_to(2000);
+  s.add(section + ".max_steps", ValueType::integer,
+        "safety stop: the stage fails after this many steps (steps)")
+      .at_least(1)
+      .default_to(50000000);
+  s.add(section + ".record_pressures", ValueType::number_array,
+        "mean stresses passed on the way to p_target at which the state is recorded (Pa)")
+      .greater_than(0)
+      .default_to(json::array({50000.0, 100000.0}));
+}
+
+// Branch names end up in file names (recon_<name>.h5), so they are kept to a safe alphabet.
+bool is_file_name_safe(const std::string& name) {
+  if (name.empty()) return false;
+  return std::all_of(name.begin(), name.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
+           c == '-';
+  });
+}
+
+// A pipe inside a doc ("|gamma_zx|") would end the Markdown cell.
+std::string table_cell(const std::string& text) {
+  std::string out;
+  for (char c : text) {
+    if (c == '|') out += '\\';
+    out += c;
+  }
+  return out;
+}
+
+[[noreturn]] void wrong_accessor(std::string_view key, std::string_view expected,
+                                 const json& value) {
+  throw ConfigError("configuration key " + in_quotes(key) + " is " + describe_value(value) +
+                    ", expected " + std::string(expected));
+}
+
+Schema build_experiment_schema() {
+  Schema s;
+  const dem::Material paper;  // the paper's Table 1 values are the defaults
+  s.add("name", ValueType::string, "experiment name, used for runs/<name>/ (text)").require();
+
+  s.add("material", ValueType::object, "contact-law coefficients (rolling-resistance linear)")
+      .require();
+  s.add("material.density", ValueType::number, "grain density (kg/m^3)")
+      .greater_than(0)
+      .default_to(paper.density);
+  s.add("material.kn", ValueType::number, "normal contact stiffness k_n (N/m)")
+      .greater_than(0)
+      .default_to(paper.kn);
+  s.add("material.ks", ValueType::number, "shear contact stiffness k_s (N/m)")
+      .at_least(0)
+      .default_to(paper.ks);
+  s.add("material.mu", ValueType::number, "sliding friction coefficient (dimensionless)")
+      .at_least(0)
+      .default_to(paper.mu);
+  s.add("material.mu_r", ValueType::number,
+        "rolling friction coefficient, 0 switches rolling resistance off (dimensionless)")
+      .at_least(0)
+      .default_to(paper.mu_r);
+  s.add("material.beta_n", ValueType::number, "normal critical damping ratio (dimensionless)")
+      .at_least(0)
+      .less_than(1)
+      .default_to(paper.beta_n);
+  s.add("material.beta_s", ValueType::number, "shear critical damping ratio (dimensionless)")
+      .at_least(0)
+      .less_than(1)
+      .default_to(paper.beta_s);
+  s.add("material.dashpot_mode", ValueType::integer,
+        "dashpot limits (PFC dp_mode): 0 always on, 1 no tensile normal force, 2 shear "
+        "dashpot off while sliding, 3 both")
+      .at_least(0)
+      .at_most(3)
+      .default_to(0);
+
+  s.add("numerics", ValueType::object, "time step, density scaling, neighbour search, threads");
+  s.add("numerics.dt_factor", ValueType::number,
+        "time step as a fraction of the critical estimate; above 1 needs force_dt "
+        "(dimensionless)")
+      .greater_than(0)
+      .at_most(2)
+      .default_to(0.8);
+  s.add("numerics.force_dt", ValueType::boolean,
+        "allow dt_factor above 1 (beyond the stability estimate; for tests of the estimate)")
+      .default_to(false);
+  s.add("numerics.density_scaling", ValueType::number,
+        "factor on every mass and inertia, 1 = none (dimensionless)")
+      .greater_than(0)
+      .default_to(1.0);
+  s.add("numerics.max_inertial_number", ValueType::number,
+        "quasi-static limit on the inertial number I = rate D50 sqrt(rho/p) (dimensionless)")
+      .greater_than(0)
+      .default_to(1e-3);
+  s.add("numerics.skin_fraction", ValueType::number,
+        "Verlet skin as a fraction of the mean grain diameter (dimensionless)")
+      .at_least(0)
+      .default_to(0.1);
+  s.add("numerics.sample_interval", ValueType::integer,
+        "steps between two samples of the time series (steps)")
+      .at_least(1)
+      .default_to(1000);
+  s.add("numerics.threads", ValueType::integer, "worker threads, 0 = all cores (count)")
+      .at_least(0)
+      .default_to(0);
+  s.add("numerics.max_overlap_fraction", ValueType::number,
+        "guard: a run fails when an overlap exceeds this fraction of the smaller radius "
+        "(dimensionless)")
+      .greater_than(0)
+      .at_most(1)
+      .default_to(0.5);
+  s.add("numerics.seed", ValueType::integer, "seed of the random generator (integer)")
+      .at_least(0)
+      .default_to(1);
+
+  s.add("specimen", ValueType::object, "generation of the specimen (dem-specimen)");
+  s.add("specimen.n_grains", ValueType::integer,
+        "number of grains (count; engine indices are 32-bit)")
+      .require()
+      .at_least(1)
+      .at_most(1e9);
+  s.add("specimen.diameters", ValueType::number_array,
+        "the three grain diameters, small to large (m)")
+      .greater_than(0)
+      .elements(3)
+      .default_to(json::array({1.4e-4, 1.8e-4, 2.3e-4}));
+  s.add("specimen.mass_fractions", ValueType::number_array,
+        "solid mass fraction of each diameter, summing to 1 (dimensionless)")
+      .at_least(0)
+      .elements(3)
+      .default_to(json::array({1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0}));
+  s.add("specimen.void_ratio", ValueType::number,
+        "target void ratio e0 of the generated specimen, before consolidation (dimensionless)")
+      .greater_than(0)
+      .default_to(0.743);
+  s.add("specimen.aspect", ValueType::number, "specimen height / width, Lz / Lx (dimensionless)")
+      .greater_than(0)
+      .default_to(1.0);
+  s.add("specimen.generation_mu", ValueType::number,
+        "sliding friction while the specimen is generated (dimensionless)")
+      .at_least(0)
+      .default_to(0.0);
+  s.add("specimen.generation_mu_r", ValueType::number,
+        "rolling friction while the specimen is generated (dimensionless)")
+      .at_least(0)
+      .default_to(0.0);
+  s.add("specimen.relax_steps", ValueType::integer,
+        "time steps of constant-volume relaxation after the compression (count)")
+      .at_least(0)
+      .default_to(20000);
+  s.add("specimen.generation_pressure", ValueType::number,
+        "mean stress that sets the generation's compression rate through "
+        "numerics.max_inertial_number; 20 times it during generation is an error (Pa)")
+      .greater_than(0)
+      .default_to(5e3);
+  s.add("specimen.wall_pebble_diameter", ValueType::number,
+        "diameter of the bonded particles that make the rough walls (m)")
+      .greater_than(0)
+      .default_to(1.8e-4);
+  s.add("specimen.walls", ValueType::boolean,
+        "rigid rough walls at top and bottom (true, the paper) or a fully periodic cell (false)")
+      .default_to(true);
+
+  add_consolidation_section(s, "consolidation",
+                            "isotropic consolidation of the specimen (dem-consolidate)");
+  add_consolidation_section(
+      s, "reconsolidation",
+      "reconsolidation of each branch state (dem-consolidate --section reconsolidation)");
+
+  s.add("cyclic", ValueType::object, "stress-controlled cyclic simple shear (dem-cyclic)");
+  s.add("cyclic.csr", ValueType::number,
+        "cyclic stress ratio CSR = tau_amp / p0, p0 the mean stress at the start "
+        "(dimensionless)")
+      .greater_than(0)
+      .default_to(0.25);
+  s.add("cyclic.cycles", ValueType::integer, "number of loading cycles (count)")
+      .at_least(1)
+      .default_to(10);
+  s.add("cyclic.strain_rate", ValueType::number,
+        "engineering shear strain rate d(gamma_zx)/dt (1/s)")
+      .require()
+      .greater_than(0);
+  s.add("cyclic.max_strain", ValueType::number,
+        "safety stop: the stage ends when |gamma_zx| reaches this (fraction)")
+      .greater_than(0)
+      .default_to(0.2);
+  s.add("cyclic.adaptive_rate", ValueType::boolean,
+        "lower the strain rate while the inertial number exceeds numerics.max_inertial_number "
+        "(flag)")
+      .default_to(false);
+
+  s.add("branches", ValueType::object,
+        "states a..e: shear from the cyclic end state to each residual strain (dem-shear)");
+  // Limited to [-1, 1] so that a strain written in percent (-3 for -3 %) is caught.
+  s.add("branches.residual_strains", ValueType::number_array,
+        "target shear strain gamma_zx of each branch (fraction, -0.03 = -3 %)")
+      .at_least(-1)
+      .at_most(1)
+      .default_to(json::array({-0.03, -0.02, -0.01, 0.028}));
+  s.add("branches.names", ValueType::string_array,
+        "name of each branch, used in file names (letters, digits, _ and -)")
+      .default_to(json::array({"b", "c", "d", "e"}));
+
+  s.add("monotonic", ValueType::object, "monotonic simple shear in + and - x (dem-shear)");
+  s.add("monotonic.strain_rate", ValueType::number,
+        "engineering shear strain rate d(gamma_zx)/dt (1/s)")
+      .require()
+      .greater_than(0);
+  s.add("monotonic.max_strain", ValueType::number,
+        "shear strain |gamma_zx| at which the test ends (fraction)")
+      .greater_than(0)
+      .default_to(0.1);
+
+  s.add("run", ValueType::object, "free dynamics (dem-run)");
+  s.add("run.steps", ValueType::integer, "steps when --steps is not given (steps)")
+      .at_least(0)
+      .default_to(1000);
+
+  s.add_rule([](const json& r) -> std::optional<std::string> {
+    const double factor = r["numerics"]["dt_factor"].get<double>();
+    if (factor > 1.0 && !r["numerics"]["force_dt"].get<bool>())
+      return "key 'numerics.dt_factor' = " + format_number(factor) +
+             " exceeds the critical time step estimate (1); set 'numerics.force_dt' = true to "
+             "allow it";
+    return std::nullopt;
+  });
+  s.add_rule([](const json& r) -> std::optional<std::string> {
+    double sum = 0.0;
+    for (const json& f : r["specimen"]["mass_fractions"]) sum += f.get<double>();
+    if (std::abs(sum - 1.0) > 1e-9)
+      return "key 'specimen.mass_fractions' sums to " + format_number(sum) +
+             ", must sum to 1 (within 1e-9)";
+    return std::nullopt;
+  });
+  s.add_rule([](const json& r) -> std::optional<std::string> {
+    const json& strains = r["branches"]["residual_strains"];
+    const json& names = r["branches"]["names"];
+    if (strains.size() != names.size())
+      return "keys 'branches.residual_strains' (" + std::to_string(strains.size()) +
+             " elements) and 'branches.names' (" + std::to_string(names.size()) +
+             " elements) must have equal lengths";
+    std::set<std::string> seen;
+    for (std::size_t i = 0; i < names.size(); ++i) {
+      const std::string& name = names[i].get_ref<const std::string&>();
+      if (!is_file_name_safe(name))
+        return "key 'branches.names[" + std::to_string(i) + "]' = \"" + name +
+               "\" must be non-empty letters, digits, '_' or '-'";
+      if (!seen.insert(name).second)
+        return "key 'branches.names[" + std::to_string(i) + "]' = \"" + name +
+               "\" repeats an earlier name";
+    }
+    return std::nullopt;
+  });
+  return s;
+}
+
+}  // namespace
+
+ConfigError::ConfigError(const std::string& message)
+    : std::runtime_error(one_printable_line(message)) {}
+
+std::string_view type_name(ValueType type) {
+  switch (type) {
+    case ValueType::number:
+      return "number";
+    case ValueType::integer:
+      return "integer";
+    case ValueType::boolean:
+      return "boolean";
+    case ValueType::string:
+      return "string";
+    case ValueType::object:
+      return "object";
+    case ValueType::number_array:
+      return "array of numbers";
+    case ValueType::string_array:
+      return "array of strings";
+  }
+  return "unknown";
+}
+
+KeySpec& KeySpec::require() {
+  required = true;
+  return *this;
+}
+KeySpec& KeySpec::default_to(json value) {
+  default_value = std::move(value);
+  return *this;
+}
+KeySpec& KeySpec::greater_than(double bound) {
+  min = bound;
+  min_exclusive = true;
+  return *this;
+}
+KeySpec& KeySpec::at_least(double bound) {
+  min = bound;
+  min_exclusive = false;
+  return *this;
+}
+KeySpec& KeySpec::less_than(double bound) {
+  max = bound;
+  max_exclusive = true;
+  return *this;
+}
+KeySpec& KeySpec::at_most(double bound) {
+  max = bound;
+  max_exclusive = false;
+  return *this;
+}
+KeySpec& KeySpec::one_of(std::vector<std::string> values) {
+  allowed = std::move(values);
+  return *this;
+}
+KeySpec& KeySpec::elements(std::size_t count) {
+  length = count;
+  return *this;
+}
+
+std::string KeySpec::rule_text() const {
+  if (!allowed.empty()) {
+    std::string text = "one of ";
+    for (std::size_t i = 0; i < allowed.size(); ++i) text += (i ? ", '" : "'") + allowed[i] + "'";
+    return text;
+  }
+  if (min && max)
+    return std::string("in ") + (min_exclusive ? "(" : "[") + format_number(*min) + ", " +
+           format_number(*max) + (max_exclusive ? ")" : "]");
+  if (min) return (min_exclusive ? "> " : ">= ") + format_number(*min);
+  if (max) return (max_exclusive ? "< " : "<= ") + format_number(*max);
+  return {};
+}
+
+KeySpec& Schema::add(std::string dotted_key, ValueType type, std::string doc) {
+  if (dotted_key.empty() || index_.count(dotted_key))
+    throw std::logic_error("schema key '" + dotted_key + "' is empty or declared twice");
+  for (const std::string& part : split_dotted(dotted_key))
+    if (part.empty()) throw std::logic_error("schema key '" + dotted_key + "' has an empty part");
+  const std::string parent = parent_of(dotted_key);
+  if (!parent.empty()) {
+    const KeySpec* section = find(parent);
+    if (!section || section->type != ValueType::object)
+      throw std::logic_error("schema key '" + dotted_key + "' needs section '" + parent +
+                             "' declared before it");
+  }
+  KeySpec spec;
+  spec.key = std::move(dotted_key);
+  spec.type = type;
+  spec.doc = std::move(doc);
+  index_.emplace(spec.key, keys_.size());
+  keys_.push_back(std::move(spec));
+  return keys_.back();
+}
+
+void Schema::add_rule(CrossRule rule) {
+  rules_.push_back(std::move(rule));
+}
+
+const KeySpec* Schema::find(std::string_view dotted_key) const {
+  const auto it = index_.find(dotted_key);
+  return it == index_.end() ? nullptr : &keys_[it->second];
+}
+
+std::optional<std::string> Schema::suggest(std::string_view unknown_key) const {
+  constexpr std::size_t max_distance = 2;
+  const KeySpec* best = nullptr;
+  std::size_t best_distance = max_distance + 1;
+  for (const KeySpec& spec : keys_) {
+    // "material" is no useful answer to "material.x": the section exists, the member does not.
+    if (unknown_key.starts_with(spec.key + ".")) continue;
+    const std::size_t longer = std::max(spec.key.size(), unknown_key.size());
+    const std::size_t shorter = std::min(spec.key.size(), unknown_key.size());
+    if (longer - shorter >= best_distance) continue;  // the distance is at least that
+    const std::size_t d = edit_distance(unknown_key, spec.key);
+    if (d < best_distance) {
+      best_distance = d;
+      best = &spec;
+    }
+  }
+  if (best) return best->key;
+  // A right key in the wrong section ("specimen.density" for "material.density").
+  const std::string leaf = last_segment(unknown_key);
+  for (const KeySpec& spec : keys_)
+    if (spec.key != unknown_key && last_segment(spec.key) == leaf) return spec.key;
+  return std::nullopt;
+}
+
+json Schema::check(const KeySpec& spec, const json& value, std::string_view source) const {
+  json normalised;
+  const std::string problem = check_value(spec, value, normalised);
+  if (!problem.empty()) fail(source, problem);
+  return normalised;
+}
+
+json Schema::resolve(const json& config, std::string_view source) const {
+  if (!config.is_object())
+    fail(source, "the configuration must be a JSON object, got " + describe_value(config));
+
+  // Unknown keys first: a misspelt required key should be reported as the typo it is.
+  std::function<void(const json&, const std::string&)> reject_unknown =
+      [&](const json& node, const std::string& prefix) {
+        for (auto it = node.begin(); it != node.end(); ++it) {
+          const std::string& name = it.key();
+          const std::string dotted = prefix.empty() ? name : prefix + "." + name;
+          const bool plain_name = !name.empty() && name.find('.') == std::string::npos;
+          const KeySpec* spec = plain_name ? find(dotted) : nullptr;
+          if (!spec) {
+            std::string problem = "unknown key " + in_quotes(dotted);
+            if (!plain_name && find(dotted))
+              problem += " (write sections as nested objects, not dotted names)";
+            else if (auto near = suggest(dotted))
+              problem += " (did you mean " + in_quotes(*near) + "?)";
+            fail(source, problem);
+          }
+          if (spec->type == ValueType::object && it->is_object()) reject_unknown(*it, dotted);
+        }
+      };
+  reject_unknown(config, "");
+
+  json resolved = json::object();
+  for (const KeySpec& spec : keys_) {
+    const std::string parent = parent_of(spec.key);
+    // Sections precede their members, so the parent is already resolved (or we threw).
+    json& parent_node = parent.empty() ? resolved : *find_path(resolved, parent);
+    const std::string leaf = last_segment(spec.key);
+    if (const json* given = find_path(config, spec.key)) {
+      parent_node[leaf] = check(spec, *given, source);
+      continue;
+    }
+    if (spec.type == ValueType::object) {
+      if (spec.required) fail(source, "missing required section " + in_quotes(spec.key));
+      for (const KeySpec& member : keys_)
+        if (member.required && member.key.starts_with(spec.key + "."))
+          fail(source, "missing section " + in_quotes(spec.key) + " (it holds the required key " +
+                           in_quotes(member.key) + ")");
+      parent_node[leaf] = json::object();
+      continue;
+    }
+    if (spec.required)
+      fail(source, "missing required key " + in_quotes(spec.key) + " (" +
+                       std::string(type_name(spec.type)) + ": " + spec.doc + ")");
+    parent_node[leaf] = check(spec, spec.default_value, std::string(source) + " (default)");
+  }
+  for (const CrossRule& rule : rules_)
+    if (auto problem = rule(resolved)) fail(source, *problem);
+  return resolved;
+}
+
+std::string Schema::reference() const {
+  std::ostringstream out;
+  out << "| key | type | default | rule | meaning |\n|---|---|---|---|---|\n";
+  for (const KeySpec& spec : keys_) {
+    std::string rule = spec.rule_text();
+    if (spec.length)
+      rule += (rule.empty() ? "" : ", ") + std::to_string(*spec.length) + " elements";
+    std::string fallback = spec.required                    ? "required"
+                           : spec.type == ValueType::object ? ""
+                                                            : spec.default_value.dump();
+    out << "| `" << spec.key << "` | " << type_name(spec.type) << " | " << fallback << " | " << rule
+        << " | " << table_cell(spec.doc) << " |\n";
+  }
+  return out.str();
+}
+
+json parse_json_text(std::string_view text, std::string_view source) {
+  check_nesting(text, source);
+  try {
+    return json::parse(text.begin(), text.end());
+  } catch (const json::parse_error& e) {
+    const auto [line, column] = line_and_column(text, e.byte);
+    fail(std::string(source) + ":" + std::to_string(line) + ":" + std::to_string(column),
+         "invalid JSON: " + parser_reason(e.what()));
+  } catch (const ConfigError&) {
+    throw;
+  } catch (const std::exception& e) {
+    fail(source, std::string("invalid JSON: ") + parser_reason(e.what()));
+  } catch (...) {
+    fail(source, "invalid JSON");
+  }
+}
+
+json read_json_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) fail(path, "is a directory, not a JSON file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail(path, std::string("cannot open: ") + std::strerror(errno));
+  std::ostringstream content;
+  content << in.rdbuf();
+  if (in.bad()) fail(path, "read error");
+  return parse_json_text(content.str(), path);
+}
+
+void apply_override(json& config, std::string_view assignment) {
+  apply_override(config, assignment, experiment_schema());
+}
+
+void apply_override(json& config, std::string_view assignment, const Schema& schema) {
+  const std::string source = "override '" + std::string(assignment) + "'";
+  const std::size_t equals = assignment.find('=');
+  if (equals == std::string_view::npos)
+    fail(source, "expected dotted.key=JSON (for example material.mu=0.5)");
+  const std::string key(assignment.substr(0, equals));
+  const std::string_view text = assignment.substr(equals + 1);
+  const KeySpec* spec = schema.find(key);
+  if (!spec) {
+    std::string problem = "unknown key " + in_quotes(key);
+    if (auto near = schema.suggest(key)) problem += " (did you mean " + in_quotes(*near) + "?)";
+    fail(source, problem);
+  }
+  json value;
+  try {
+    value = parse_json_text(text, source);
+  } catch (const ConfigError& e) {
+    std::string hint;
+    if (spec->type == ValueType::string || spec->type == ValueType::string_array)
+      hint = " (a JSON string needs quotes: " + key + "='\"...\"')";
+    throw ConfigError(e.what() + hint);
+  }
+  // Sections may be replaced whole; their members are checked when the result is resolved.
+  schema.check(*spec, value, source);
+
+  if (config.is_null()) config = json::object();
+  json* node = &config;
+  const std::vector<std::string> parts = split_dotted(key);
+  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+    if (!node->is_object())
+      fail(source, "cannot set " + in_quotes(key) + ": the configuration there is " +
+                       describe_value(*node) + ", not an object");
+    node = &(*node)[parts[i]];
+    if (node->is_null()) *node = json::object();
+  }
+  if (!node->is_object())
+    fail(source, "cannot set " + in_quotes(key) + ": " + in_quotes(parent_of(key)) + " is " +
+                     describe_value(*node) + ", not an object");
+  (*node)[parts.back()] = std::move(value);
+}
+
+const Schema& experiment_schema() {
+  static const Schema schema = build_experiment_schema();
+  return schema;
+}
+
+json resolve(const json& config, std::string_view source) {
+  return experiment_schema().resolve(config, source);
+}
+
+json load_experiment(const std::string& path, const std::vector<std::string>& overrides) {
+  json config = read_json_file(path);
+  if (!config.is_object())
+    fail(path, "the configuration must be a JSON object, got " + describe_value(config));
+  for (const std::string& assignment : overrides) apply_override(config, assignment);
+  return resolve(config, overrides.empty() ? path : path + " with --set overrides");
+}
+
+const json& value_at(const json& resolved, std::string_view dotted_key) {
+  const json* value = find_path(resolved, dotted_key);
+  if (!value) throw ConfigError("configuration has no key " + in_quotes(dotted_key));
+  return *value;
+}
+
+double number_at(const json& resolved, std::string_view dotted_key) {
+  const json& value = value_at(resolved, dotted_key);
+  if (!value.is_number()) wrong_accessor(dotted_key, "a number", value);
+  return value.get<double>();
+}
+
+std::int64_t integer_at(const json& resolved, std::string_view dotted_key) {
+  const json& value = value_at(resolved, dotted_key);
+  if (!value.is_number_integer() ||
+      (value.is_number_unsigned() &&
+       value.get<std::uint64_t>() >
+           static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())))
+    wrong_accessor(dotted_key, "an integer", value);
+  return value.get<std::int64_t>();
+}
+
+bool flag_at(const json& resolved, std::string_view dotted_key) {
+  const json& value = value_at(resolved, dotted_key);
+  if (!value.is_boolean()) wrong_accessor(dotted_key, "a boolean", value);
+  return value.get<bool>();
+}
+
+std::string string_at(const json& resolved, std::string_view dotted_key) {
+  const json& value = value_at(resolved, dotted_key);
+  if (!value.is_string()) wrong_accessor(dotted_key, "a string", value);
+  return value.get<std::string>();
+}
+
+std::vector<double> numbers_at(const json& resolved, std::string_view dotted_key) {
+  const json& value = value_at(resolved, dotted_key);
+  if (!value.is_array()) wrong_accessor(dotted_key, "an array of numbers", value);
+  std::vector<double> out;
+  for (const json& element : value) {
+    if (!element.is_number()) wrong_accessor(dotted_key, "an array of numbers", value);
+    out.push_back(element.get<double>());
+  }
+  return out;
+}
+
+std::vector<std::string> strings_at(const json& resolved, std::string_view dotted_key) {
+  const json& value = value_at(resolved, dotted_key);
+  if (!value.is_array()) wrong_accessor(dotted_key, "an array of strings", value);
+  std::vector<std::string> out;
+  for (const json& element : value) {
+    if (!element.is_string()) wrong_accessor(dotted_key, "an array of strings", value);
+    out.push_back(element.get<std::string>());
+  }
+  return out;
+}
+
+dem::Material material_from(const json& resolved) {
+  dem::Material m;
+  m.density = number_at(resolved, "material.density");
+  m.kn = number_at(resolved, "material.kn");
+  m.ks = number_at(resolved, "material.ks");
+  m.mu = number_at(resolved, "material.mu");
+  m.mu_r = number_at(resolved, "material.mu_r");
+  m.beta_n = number_at(resolved, "material.beta_n");
+  m.beta_s = number_at(resolved, "material.beta_s");
+  const std::int64_t mode = integer_at(resolved, "material.dashpot_mode");
+  if (mode < 0 || mode > 3)
+    throw ConfigError("key 'material.dashpot_mode' = " + std::to_string(mode) +
+                      " is out of range: must be in [0, 3]");
+  m.dashpot_mode = static_cast<dem::DashpotMode>(mode);
+  try {
+    dem::validate(m);
+  } catch (const std::exception& e) {
+    throw ConfigError(std::string("material: ") + e.what());
+  }
+  return m;
+}
+
+}  // namespace dem::pipeline

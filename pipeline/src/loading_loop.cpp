@@ -1,0 +1,72 @@
+#include "dem/pipeline/loading_loop.hpp"
+
+#include <cmath>
+
+#include "dem/pipeline/config.hpp"
+
+namespace dem::pipeline {
+
+StressState stress_state(const dem::System& s) {
+  const dem::Mat3 sigma = dem::love_stress(s);
+  return {sigma, sigma.trace() / 3.0, -sigma(0, 2)};
+}
+
+LoadingLoop::LoadingLoop(StageRun& run, std::string series_name, double strain_reference)
+    : run_(run),
+      recorder_(std::move(series_name)),
+      progress_(run.stage),
+      sample_interval_(static_cast<uint64_t>(integer_at(run.config, "numerics.sample_interval"))),
+      strain_reference_(strain_reference),
+      mean_diameter_(dem::mean_grain_diameter(run.system.particles)),
+      density_(run.system.material.density * run.system.numerics.mass_scale),
+      max_inertial_(number_at(run.config, "numerics.max_inertial_number")) {}
+
+double LoadingLoop::strain() const { return dem::shear_strain(run_.system, strain_reference_); }
+
+double LoadingLoop::inertial_number(double p) const {
+  return dem::inertial_number(dem::current_rates(run_.system).shear, mean_diameter_, density_, p);
+}
+
+double LoadingLoop::quasi_static_rate(double p) const {
+  return max_inertial_ / (mean_diameter_ * std::sqrt(density_ / std::max(p, 1e3)));
+}
+
+const dem::Measurements& LoadingLoop::sample() {
+  const dem::BoundaryRates rates = dem::current_rates(run_.system);
+  SampleContext c;
+  c.strain_zx = strain();
+  c.shear_rate = rates.shear;
+  const dem::Measurements& m = recorder_.record(run_.system, c);
+  // The inertial number needs p, known only after measuring: fill it in afterwards.
+  const double shear_like = std::max(std::abs(rates.shear), rates.normal.cwiseAbs().maxCoeff());
+  auto& row = recorder_.series().rows.back();
+  row[24] = dem::inertial_number(shear_like, mean_diameter_, density_, m.p);
+  since_sample_ = 0;
+  sampled_this_step_ = true;
+  return m;
+}
+
+void LoadingLoop::compute_forces() {
+  run_.system.compute_forces();
+  sampled_this_step_ = false;
+  if (since_sample_ == 0 && steps_ == 0) {
+    sample();
+  } else if (since_sample_ >= sample_interval_) {
+    sample();
+  }
+}
+
+void LoadingLoop::advance() {
+  run_.system.advance();
+  ++steps_;
+  ++since_sample_;
+  ++run_.steps_run;
+}
+
+void LoadingLoop::finish() {
+  // No force evaluation here: it would advance the incremental contact springs without a
+  // step and break restart exactness. Protocols sample at their stopping step instead.
+  run_.extras.series.push_back(recorder_.series());
+}
+
+}  // namespace dem::pipeline

@@ -1,0 +1,203 @@
+#include "dem/pipeline/stage.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <iostream>
+#include <stdexcept>
+
+#include "dem/measure.hpp"
+#include "dem/pipeline/atomic_file.hpp"
+#include "dem/pipeline/build_info.hpp"
+#include "dem/pipeline/config.hpp"
+#include "dem/pipeline/state_hash.hpp"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace dem::pipeline {
+
+namespace fs = std::filesystem;
+
+std::string utc_now() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+int configured_threads(const nlohmann::json& config) {
+  const int64_t t = integer_at(config, "numerics.threads");
+#ifdef _OPENMP
+  return t > 0 ? static_cast<int>(t) : omp_get_num_procs();
+#else
+  (void)t;
+  return 1;
+#endif
+}
+
+void apply_numerics(StageRun& run) {
+  dem::System& s = run.system;
+  const nlohmann::json& config = run.config;
+  s.material = material_from(config);
+  s.numerics.mass_scale = number_at(config, "numerics.density_scaling");
+  s.numerics.skin = number_at(config, "numerics.skin_fraction") *
+                    dem::mean_grain_diameter(s.particles);
+  const double critical = dem::critical_time_step(s);
+  const double factor = number_at(config, "numerics.dt_factor");
+  if (factor > 1.0 && !flag_at(config, "numerics.force_dt")) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "numerics.dt_factor = %g gives dt = %.4g s above the critical estimate %.4g s "
+                  "(set numerics.force_dt to run anyway)",
+                  factor, factor * critical, critical);
+    throw std::invalid_argument(buf);
+  }
+  const nlohmann::json basis = {{"dt_factor", factor},
+                                {"density_scaling", s.numerics.mass_scale}};
+  const bool same_basis = run.input && s.numerics.dt > 0 &&
+                          run.input->extras.controller.value("dt_basis", nlohmann::json()) == basis;
+  if (!same_basis) s.numerics.dt = factor * critical;
+  run.extras.controller["dt_basis"] = basis;
+}
+
+nlohmann::json model_identity(const dem::Material& m) {
+  return {{"law", "rolling-resistance linear (paper Eqs 1-10)"},
+          {"parts",
+           {"linear normal spring", m.beta_n > 0 ? "normal dashpot" : "no normal dashpot",
+            "Coulomb shear spring", m.beta_s > 0 ? "shear dashpot" : "no shear dashpot",
+            m.has_rolling() ? "rolling spring with slider" : "no rolling resistance"}},
+          {"density", m.density}, {"kn", m.kn}, {"ks", m.ks}, {"mu", m.mu}, {"mu_r", m.mu_r},
+          {"beta_n", m.beta_n}, {"beta_s", m.beta_s},
+          {"dashpot_mode", static_cast<int>(m.dashpot_mode)}};
+}
+
+namespace {
+
+std::string hostname() {
+  char buf[256] = {0};
+  if (gethostname(buf, sizeof buf - 1) != 0) return "unknown";
+  return buf;
+}
+
+std::string default_events_path(const std::string& out) {
+  fs::path dir = fs::path(out).parent_path();
+  if (dir.empty()) dir = ".";
+  return (dir / "events.jsonl").string();
+}
+
+// One line: the first line of a message, so that stderr stays one line per failure.
+std::string one_line(std::string s) {
+  for (char& c : s)
+    if (c == '\n' || c == '\r') c = ' ';
+  return s;
+}
+
+}  // namespace
+
+int stage_main(int argc, char** argv, const StageSpec& spec) {
+  CLI::App app{spec.executable + ": " + spec.description};
+  std::string config_path, in_path, out_path, events_path;
+  std::vector<std::string> overrides;
+  app.add_option("--config", config_path, "experiment configuration (JSON)")->required();
+  if (spec.needs_input)
+    app.add_option("--in", in_path, "input checkpoint (HDF5)")->required();
+  app.add_option("--out", out_path, "output checkpoint (HDF5), written atomically")->required();
+  app.add_option("--set", overrides, "override a configuration value: dotted.key=JSON (repeatable)");
+  app.add_option("--events", events_path,
+                 "append-only provenance log (default: events.jsonl beside --out)");
+  std::function<nlohmann::json()> stage_arguments = [] { return nlohmann::json::object(); };
+  if (spec.add_options) stage_arguments = spec.add_options(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  if (events_path.empty()) events_path = default_events_path(out_path);
+
+  const auto wall_start = std::chrono::steady_clock::now();
+  nlohmann::json event = {{"stage", spec.stage},
+                          {"executable", spec.executable},
+                          {"engine_version", engine_version()},
+                          {"compiler", compiler()},
+                          {"build_flags", build_flags()},
+                          {"host", hostname()},
+                          {"start_utc", utc_now()},
+                          {"arguments", stage_arguments()},
+                          {"input", in_path},
+                          {"output", out_path}};
+  StageRun run;
+  run.stage = spec.stage;
+  run.arguments = event["arguments"];
+  try {
+    if (!in_path.empty() && fs::exists(out_path) && fs::exists(in_path) &&
+        fs::equivalent(in_path, out_path))
+      throw std::invalid_argument("--out " + out_path + " is the input checkpoint");
+    run.config = load_experiment(config_path, overrides);
+    event["config"] = run.config;
+    event["experiment"] = run.config["name"];
+    const int threads = configured_threads(run.config);
+#ifdef _OPENMP
+    omp_set_num_threads(threads);
+#endif
+    event["threads"] = threads;
+    if (spec.needs_input) {
+      run.input = read_checkpoint(in_path);
+      const std::string& kind = run.input->extras.kind;
+      bool ok = spec.accepted_kinds.empty();
+      for (const auto& k : spec.accepted_kinds) ok = ok || k == kind;
+      if (!ok) {
+        std::string list;
+        for (const auto& k : spec.accepted_kinds) list += (list.empty() ? "" : ", ") + k;
+        throw std::invalid_argument(in_path + " holds a '" + kind + "' state; " +
+                                    spec.executable + " needs one of: " + list);
+      }
+      event["input_state_hash"] = run.input->state_hash;
+      run.system = run.input->system;
+      run.extras = run.input->extras;
+    }
+    if (!run.extras.controller.is_object()) run.extras.controller = nlohmann::json::object();
+    run.extras.experiment = string_at(run.config, "name");
+    if (spec.validate) spec.validate(run);
+    spec.protocol(run);
+    run.extras.kind = run.output_kind;
+    run.extras.model = model_identity(run.system.material);
+    const std::string output_hash = state_hash(run.system);
+    event["output_state_hash"] = output_hash;
+    event["steps"] = run.steps_run;
+    event["summary"] = run.summary;
+    event["end_utc"] = utc_now();
+    event["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+    event["status"] = "ok";
+    run.extras.events.push_back(event);
+    write_checkpoint(out_path, run.system, run.extras);
+    append_line(events_path, event.dump());
+    std::fprintf(stderr, "[%s] wrote %s (%s, state %s) in %s s\n", spec.stage.c_str(),
+                 out_path.c_str(), run.output_kind.c_str(), output_hash.substr(0, 12).c_str(),
+                 std::to_string(event["wall_s"].get<double>()).c_str());
+    return 0;
+  } catch (const std::exception& e) {
+    const std::string message = one_line(e.what());
+    std::fprintf(stderr, "%s: error: %s\n", spec.executable.c_str(), message.c_str());
+    event["status"] = "failed";
+    event["error"] = message;
+    event["end_utc"] = utc_now();
+    event["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+    try {
+      append_line(events_path, event.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+    } catch (const std::exception& log_error) {
+      std::fprintf(stderr, "%s: error: could not record the failure: %s\n",
+                   spec.executable.c_str(), one_line(log_error.what()).c_str());
+    }
+    return 1;
+  }
+}
+
+}  // namespace dem::pipeline

@@ -1,0 +1,120 @@
+// dem-consolidate: isotropic (re)consolidation to a target mean effective stress by
+// strain-rate-controlled boundaries with a stress servo on each axis (physics.md 3.4). The
+// shear offset of the walls is held, so the same stage reconsolidates a sheared specimen.
+#include <cmath>
+#include <cstdio>
+
+#include "dem/pipeline/config.hpp"
+#include "dem/pipeline/loading_loop.hpp"
+
+using namespace dem;
+using namespace dem::pipeline;
+
+namespace {
+
+std::string section_of(const StageRun& run) { return run.arguments.at("section").get<std::string>(); }
+
+void consolidate(StageRun& run) {
+  const std::string sec = section_of(run);
+  const auto key = [&](const char* k) { return sec + "." + k; };
+  System& s = run.system;
+  apply_numerics(run);
+  const double target = number_at(run.config, key("p_target"));
+  const double tolerance = number_at(run.config, key("tolerance"));
+  const double max_rate_config = number_at(run.config, key("max_strain_rate"));
+  const double alpha = number_at(run.config, key("gain"));
+  const double unbalanced_limit = number_at(run.config, key("unbalanced_ratio"));
+  const uint64_t hold_steps = static_cast<uint64_t>(integer_at(run.config, key("hold_steps")));
+  const uint64_t max_steps = static_cast<uint64_t>(integer_at(run.config, key("max_steps")));
+  std::vector<double> record_pressures = numbers_at(run.config, key("record_pressures"));
+  nlohmann::json recorded = nlohmann::json::object();
+
+  const double reference = run.extras.controller.value("strain_reference_m", shear_displacement(s));
+  LoadingLoop loop(run, sec, reference);
+  // The servo reads the stress every few steps: the boundary cannot respond faster anyway.
+  const uint64_t servo_interval = 10;
+  const double servo_time = servo_interval * s.numerics.dt;
+  set_rates(s, BoundaryRates{}, true);  // start from rest, whatever the input was doing
+  uint64_t settled_since = 0;
+  bool done = false;
+  double initial_error = -1.0;
+  while (!done) {
+    loop.compute_forces();
+    if (loop.steps() % servo_interval == 0) {
+      const StressState st = stress_state(s);
+      const Vec3 stiffness = affine_stiffness(s).cwiseMax(1e3 * target);
+      const double max_rate = std::min(max_rate_config, loop.quasi_static_rate(st.p));
+      BoundaryRates rates;
+      double worst = 0.0;
+      for (int a = 0; a < 3; ++a) {
+        const double error = st.sigma(a, a) - target;
+        worst = std::max(worst, std::abs(error) / target);
+        // Extension-positive rate, compression-positive stress: compress while below target.
+        const double rate = alpha * error / (stiffness[a] * servo_time);
+        rates.normal[a] = std::clamp(rate, -max_rate, max_rate);
+      }
+      set_rates(s, rates, true);
+      if (initial_error < 0) initial_error = worst;
+      for (auto it = record_pressures.begin(); it != record_pressures.end();) {
+        if (st.p >= (1.0 - tolerance) * *it) {
+          const Measurements m = loop.sample();
+          recorded[std::to_string(static_cast<long>(*it))] = {{"p", m.p}, {"void_ratio", m.void_ratio},
+                                                             {"step", s.step}};
+          it = record_pressures.erase(it);
+        } else {
+          ++it;
+        }
+      }
+      settled_since = worst < tolerance ? settled_since + servo_interval : 0;
+      if (settled_since >= hold_steps) {
+        const Measurements& m = loop.sample();
+        if (m.mean_unbalanced_ratio < unbalanced_limit) done = true;
+      }
+      char detail[160];
+      std::snprintf(detail, sizeof detail, "p'=%.2f kPa (target %.1f) worst axis error %.2f%%  e=%.4f",
+                    st.p / 1e3, target / 1e3, 100 * worst, loop.last().void_ratio);
+      const double fraction =
+          initial_error > tolerance ? std::log(initial_error / std::max(worst, tolerance)) /
+                                          std::log(initial_error / tolerance)
+                                    : 1.0;
+      loop.progress().update(0.9 * fraction + 0.1 * std::min(1.0, double(settled_since) / std::max<uint64_t>(hold_steps, 1)),
+                             detail);
+    }
+    if (done) set_rates(s, BoundaryRates{}, true);
+    loop.advance();
+    if (!done && loop.steps() >= max_steps) {
+      throw std::runtime_error("stress servo did not converge within " + key("max_steps") + " = " +
+                               std::to_string(max_steps) + " steps (p' = " +
+                               std::to_string(stress_state(s).p) + " Pa, target " +
+                               std::to_string(target) + " Pa)");
+    }
+  }
+  loop.finish();
+  const Measurements& m = loop.last();
+  run.output_kind = sec == "consolidation" ? "consolidated" : "reconsolidated";
+  run.extras.controller["strain_reference_m"] = shear_displacement(s);
+  run.extras.controller["p0"] = target;
+  run.extras.controller["void_ratio"] = m.void_ratio;
+  run.extras.controller["recorded_pressures"] = recorded;
+  run.summary = {{"p", m.p}, {"void_ratio", m.void_ratio}, {"coordination", m.coordination},
+                 {"recorded_pressures", recorded}};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  StageSpec spec;
+  spec.executable = "dem-consolidate";
+  spec.stage = "consolidate";
+  spec.description = "isotropic (re)consolidation to a target mean effective stress";
+  spec.accepted_kinds = {"specimen", "consolidated", "reconsolidated", "cyclic", "sheared",
+                         "monotonic", "run"};
+  spec.add_options = [](CLI::App& app) {
+    auto section = std::make_shared<std::string>("consolidation");
+    app.add_option("--section", *section, "configuration section to use")
+        ->check(CLI::IsMember({"consolidation", "reconsolidation"}));
+    return std::function<nlohmann::json()>([section] { return nlohmann::json{{"section", *section}}; });
+  };
+  spec.protocol = consolidate;
+  return stage_main(argc, argv, spec);
+}

@@ -1,0 +1,103 @@
+// dem-cyclic: constant-volume cyclic simple shear under strain-rate control (walls fixed
+// vertically, lateral lengths fixed). The shear direction reverses when tau reaches
+// +-CSR p'0; after the configured number of cycles the last unloading stops at tau = 0,
+// the residual state [a].
+#include <cmath>
+#include <cstdio>
+
+#include "dem/pipeline/config.hpp"
+#include "dem/pipeline/loading_loop.hpp"
+
+using namespace dem;
+using namespace dem::pipeline;
+
+namespace {
+
+void cyclic(StageRun& run) {
+  System& s = run.system;
+  apply_numerics(run);
+  const nlohmann::json ctl = run.extras.controller;
+  const double p0 = ctl.value("p0", stress_state(s).p);
+  const double csr = number_at(run.config, "cyclic.csr");
+  const int64_t cycles = integer_at(run.config, "cyclic.cycles");
+  const double rate = number_at(run.config, "cyclic.strain_rate");
+  const double max_strain = number_at(run.config, "cyclic.max_strain");
+  const double amplitude = csr * p0;
+  const double reference = ctl.value("strain_reference_m", shear_displacement(s));
+  LoadingLoop loop(run, "cyclic", reference);
+
+  int direction = +1;          // first loading towards positive gamma
+  int64_t completed = 0;       // full cycles: +amp, -amp, back to loading positive
+  bool unloading_to_zero = false;
+  int64_t liquefaction_cycle = -1;  // first half-cycle with p' < 0.05 p'0
+  double gamma_min = 0, gamma_max = 0;
+  int64_t half_cycles = 0;
+  nlohmann::json reversals = nlohmann::json::array();
+  set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate}, true);
+  const uint64_t check_interval = 10;
+  bool done = false;
+  while (!done) {
+    loop.compute_forces();
+    if (loop.steps() % check_interval == 0) {
+      const StressState st = stress_state(s);
+      const double gamma = loop.strain();
+      gamma_min = std::min(gamma_min, gamma);
+      gamma_max = std::max(gamma_max, gamma);
+      if (liquefaction_cycle < 0 && st.p < 0.05 * p0) liquefaction_cycle = half_cycles;
+      if (std::abs(gamma) > max_strain) {
+        throw std::runtime_error("shear strain " + std::to_string(gamma) +
+                                 " exceeded cyclic.max_strain = " + std::to_string(max_strain) +
+                                 " after " + std::to_string(completed) + " cycles");
+      }
+      if (unloading_to_zero) {
+        if (st.tau >= 0.0) {
+          loop.sample();
+          set_rates(s, BoundaryRates{}, true);
+          done = true;
+        }
+      } else if (direction > 0 && st.tau >= amplitude) {
+        direction = -1;
+        ++half_cycles;
+        reversals.push_back({{"step", s.step}, {"strain", gamma}, {"tau", st.tau}, {"p", st.p}});
+        loop.sample();
+        set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate}, true);
+      } else if (direction < 0 && st.tau <= -amplitude) {
+        ++half_cycles;
+        ++completed;
+        reversals.push_back({{"step", s.step}, {"strain", gamma}, {"tau", st.tau}, {"p", st.p}});
+        loop.sample();
+        direction = +1;
+        if (completed >= cycles) unloading_to_zero = true;
+        set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate}, true);
+      }
+      char detail[200];
+      std::snprintf(detail, sizeof detail, "cycle %lld/%lld  gamma=%+.3f%%  p'=%.2f kPa  tau=%+.2f kPa",
+                    static_cast<long long>(completed), static_cast<long long>(cycles), 100 * gamma,
+                    st.p / 1e3, st.tau / 1e3);
+      loop.progress().update((completed + 0.5 * (half_cycles % 2)) / double(cycles), detail);
+    }
+    loop.advance();
+  }
+  loop.finish();
+  const double residual = loop.strain();
+  run.output_kind = "cyclic";
+  run.extras.controller["residual_strain"] = residual;
+  run.summary = {{"residual_strain", residual},
+                 {"cycles", completed},
+                 {"half_cycles_to_initial_liquefaction", liquefaction_cycle},
+                 {"double_amplitude_strain", gamma_max - gamma_min},
+                 {"reversals", reversals},
+                 {"p_end", loop.last().p}};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  StageSpec spec;
+  spec.executable = "dem-cyclic";
+  spec.stage = "cyclic";
+  spec.description = "constant-volume cyclic simple shear to the residual state after N cycles";
+  spec.accepted_kinds = {"consolidated", "reconsolidated"};
+  spec.protocol = cyclic;
+  return stage_main(argc, argv, spec);
+}

@@ -1,0 +1,98 @@
+// dem-shear: constant-volume simple shear, either on to a target strain of the cyclic
+// stage's convention (--to-strain G, the branches [b]-[e]) or monotonically from the start of
+// the stage to +-monotonic.max_strain (--monotonic + or -).
+#include <cmath>
+#include <cstdio>
+
+#include "dem/pipeline/config.hpp"
+#include "dem/pipeline/loading_loop.hpp"
+
+using namespace dem;
+using namespace dem::pipeline;
+
+namespace {
+
+void shear(StageRun& run) {
+  System& s = run.system;
+  apply_numerics(run);
+  const nlohmann::json ctl = run.extras.controller;
+  const bool monotonic = run.arguments.contains("monotonic");
+  double reference, target, rate;
+  std::string series_name;
+  if (monotonic) {
+    const std::string sign = run.arguments["monotonic"];
+    reference = shear_displacement(s);  // strain counted from the start of the stage
+    target = (sign == "+" ? 1.0 : -1.0) * number_at(run.config, "monotonic.max_strain");
+    rate = number_at(run.config, "monotonic.strain_rate");
+    series_name = std::string("monotonic_") + (sign == "+" ? "pos" : "neg");
+  } else {
+    reference = ctl.value("strain_reference_m", shear_displacement(s));
+    target = run.arguments["to_strain"].get<double>();
+    rate = number_at(run.config, "cyclic.strain_rate");
+    series_name = "shear_to_" + std::to_string(target);
+  }
+  LoadingLoop loop(run, series_name, reference);
+  const double start = loop.strain();
+  const int direction = target >= start ? +1 : -1;
+  set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate}, true);
+  bool done = std::abs(target - start) == 0.0;
+  while (!done) {
+    loop.compute_forces();
+    const double gamma = loop.strain();
+    if ((target - gamma) * direction <= 0.0) {
+      loop.sample();
+      set_rates(s, BoundaryRates{}, true);
+      done = true;
+    } else if (loop.steps() % 100 == 0) {
+      const StressState st = stress_state(s);
+      char detail[160];
+      std::snprintf(detail, sizeof detail, "gamma=%+.3f%% (to %+.2f%%)  p'=%.2f kPa  tau=%+.2f kPa",
+                    100 * gamma, 100 * target, st.p / 1e3, st.tau / 1e3);
+      loop.progress().update((gamma - start) / (target - start), detail);
+    }
+    loop.advance();
+  }
+  loop.finish();
+  run.output_kind = monotonic ? "monotonic" : "sheared";
+  run.extras.controller["residual_strain"] = monotonic ? ctl.value("residual_strain", 0.0) : loop.strain();
+  run.summary = {{"strain_start", start}, {"strain_end", loop.strain()}, {"p_end", loop.last().p},
+                 {"tau_end", loop.last().tau}};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  StageSpec spec;
+  spec.executable = "dem-shear";
+  spec.stage = "shear";
+  spec.description = "constant-volume shear to a target strain or monotonic to +-max_strain";
+  spec.accepted_kinds = {"consolidated", "reconsolidated", "cyclic", "sheared"};
+  spec.add_options = [](CLI::App& app) {
+    auto to_strain = std::make_shared<double>(0.0);
+    auto monotonic = std::make_shared<std::string>();
+    auto* t = app.add_option("--to-strain", *to_strain, "target gamma_zx as a fraction (-0.03 is -3 %)");
+    auto* m = app.add_option("--monotonic", *monotonic, "monotonic shear direction: + or -")
+                  ->check(CLI::IsMember({"+", "-"}));
+    t->excludes(m);
+    m->excludes(t);
+    return std::function<nlohmann::json()>([to_strain, monotonic, t] {
+      if (t->count() > 0) return nlohmann::json{{"to_strain", *to_strain}};
+      if (!monotonic->empty()) return nlohmann::json{{"monotonic", *monotonic}};
+      return nlohmann::json::object();
+    });
+  };
+  spec.validate = [](const StageRun& run) {
+    if (run.arguments.empty()) throw std::invalid_argument("give --to-strain G or --monotonic +|-");
+    const std::string& kind = run.input->extras.kind;
+    const bool monotonic = run.arguments.contains("monotonic");
+    if (monotonic && kind != "consolidated" && kind != "reconsolidated")
+      throw std::invalid_argument("--monotonic needs a consolidated or reconsolidated state, got '" +
+                                  kind + "'");
+    if (!monotonic && kind != "cyclic" && kind != "sheared")
+      throw std::invalid_argument("--to-strain continues a cyclic or sheared state, got '" + kind + "'");
+    if (!monotonic && !std::isfinite(run.arguments["to_strain"].get<double>()))
+      throw std::invalid_argument("--to-strain must be a finite fraction");
+  };
+  spec.protocol = shear;
+  return stage_main(argc, argv, spec);
+}

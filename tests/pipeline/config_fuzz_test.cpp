@@ -1,0 +1,250 @@
+// Random mutations of a valid experiment file: every case must end in success or in a
+// ConfigError with a one-line printable message; nothing else may escape, nothing may crash.
+#include <gtest/gtest.h>
+
+#include <iterator>
+#include <limits>
+#include <random>
+#include <string>
+#include <typeinfo>
+#include <vector>
+
+#include "dem/pipeline/config.hpp"
+
+namespace {
+
+using dem::pipeline::ConfigError;
+using nlohmann::json;
+namespace pl = dem::pipeline;
+
+const char* const kValidConfig = R"({
+  "name": "fuzz",
+  "material": {"density": 2656, "kn": 3.3e4, "ks": 1.65e4, "mu": 0.36, "mu_r": 0.25,
+               "beta_n": 0.45, "beta_s": 0.45, "dashpot_mode": 0},
+  "numerics": {"dt_factor": 0.8, "force_dt": false, "density_scaling": 1, "threads": 2,
+               "sample_interval": 100, "seed": 7},
+  "specimen": {"n_grains": 400, "diameters": [1.4e-4, 1.8e-4, 2.3e-4],
+               "mass_fractions": [0.25, 0.25, 0.5], "walls": true},
+  "consolidation": {"p_target": 1e5, "record_pressures": [5e4, 1e5]},
+  "reconsolidation": {"p_target": 1e5, "hold_steps": 10},
+  "cyclic": {"csr": 0.2, "cycles": 2, "strain_rate": 10},
+  "branches": {"residual_strains": [-0.03, 0.028], "names": ["b", "e"]},
+  "monotonic": {"strain_rate": 10, "max_strain": 0.05},
+  "run": {"steps": 10}
+})";
+
+using Rng = std::mt19937_64;
+
+std::size_t pick(Rng& rng, std::size_t n) {
+  return std::uniform_int_distribution<std::size_t>(0, n - 1)(rng);
+}
+
+void collect_pointers(const json& node, const json::json_pointer& at,
+                      std::vector<json::json_pointer>& out) {
+  if (node.is_object()) {
+    for (auto it = node.begin(); it != node.end(); ++it) {
+      out.push_back(at / it.key());
+      collect_pointers(*it, at / it.key(), out);
+    }
+  } else if (node.is_array()) {
+    for (std::size_t i = 0; i < node.size(); ++i) {
+      out.push_back(at / i);
+      collect_pointers(node[i], at / i, out);
+    }
+  }
+}
+
+json::json_pointer random_pointer(const json& config, Rng& rng) {
+  std::vector<json::json_pointer> pointers;
+  collect_pointers(config, json::json_pointer(), pointers);
+  return pointers[pick(rng, pointers.size())];
+}
+
+json strange_value(Rng& rng) {
+  switch (pick(rng, 20)) {
+    case 0:
+      return 1e308;
+    case 1:
+      return -1e308;
+    case 2:
+      return -1;
+    case 3:
+      return 0;
+    case 4:
+      return -0.0;
+    case 5:
+      return 1e-308;
+    case 6:
+      return "NaN";
+    case 7:
+      return "Infinity";
+    case 8:
+      return "-Infinity";
+    case 9:
+      return 3.5;
+    case 10:
+      return 18446744073709551615ull;
+    case 11:
+      return std::numeric_limits<std::int64_t>::min();
+    case 12:
+      return 9.3e18;
+    case 13:
+      return nullptr;
+    case 14:
+      return true;
+    case 15:
+      return "text";
+    case 16:
+      return json::array({1, "x", nullptr});
+    case 17:
+      return json::object({{"inner", 1}});
+    case 18:
+      return json::array();
+    default:
+      return 1.0;
+  }
+}
+
+std::string random_key(Rng& rng) {
+  static const char* const names[] = {"mu_rr",   "kn ",
+                                      "",        ".",
+                                      "a.b",     "n_grain",
+                                      "density", "strain_rate",
+                                      "\n",      "\xc3\xa9t\xc3\xa9",
+                                      "x"};
+  return names[pick(rng, std::size(names))];
+}
+
+void mutate_tree(json& config, Rng& rng) {
+  const json::json_pointer at = random_pointer(config, rng);
+  switch (pick(rng, 5)) {
+    case 0: {  // delete
+      json& parent = config[at.parent_pointer()];
+      if (parent.is_object())
+        parent.erase(at.back());
+      else if (parent.is_array() && !parent.empty())
+        parent.erase(parent.size() - 1);
+      break;
+    }
+    case 1: {  // unknown key in a random object
+      json& target = config[at].is_object() ? config[at] : config[at.parent_pointer()];
+      if (target.is_object()) target[random_key(rng)] = strange_value(rng);
+      break;
+    }
+    case 2:  // type change or a strange number
+    case 3:
+      config[at] = strange_value(rng);
+      break;
+    default: {  // replace a whole section with a scalar or an array
+      auto section = config.begin();
+      std::advance(section, pick(rng, config.size()));
+      *section = strange_value(rng);
+      break;
+    }
+  }
+}
+
+std::string nested(std::size_t depth, bool balanced) {
+  return std::string(depth, '[') + std::string(balanced ? depth : depth / 2, ']');
+}
+
+void mutate_text(std::string& text, Rng& rng) {
+  if (text.empty()) return;
+  const std::size_t at = pick(rng, text.size() + 1);
+  switch (pick(rng, 6)) {
+    case 0:  // truncate
+      text.resize(at);
+      break;
+    case 1: {  // invalid UTF-8: a stray byte, an overlong form, a cut sequence, a surrogate
+      static const char* const bad[] = {"\xff", "\xc0\x80",     "\xe2\x82",
+                                        "\x80", "\xed\xa0\x80", "\xf8\x88\x80\x80\x80"};
+      text.insert(at, bad[pick(rng, std::size(bad))]);
+      break;
+    }
+    case 2:  // flip a byte
+      if (at < text.size()) text[at] = static_cast<char>(text[at] ^ (1 << pick(rng, 8)));
+      break;
+    case 3: {  // a deep nest where a value was
+      const std::size_t colon = text.find(':', at);
+      if (colon != std::string::npos) {
+        static const std::size_t depths[] = {60, 65, 1000, 10000, 100000};
+        text.insert(colon + 1, nested(depths[pick(rng, std::size(depths))], pick(rng, 2) == 0));
+      }
+      break;
+    }
+    case 4:  // control characters and NUL
+      text.insert(at, std::string("\0\x01\n", 3));
+      break;
+    default:  // harmless whitespace: must still parse
+      text.insert(text.find(',') + 1, " \n\t");
+      break;
+  }
+}
+
+std::string random_override(Rng& rng) {
+  const auto& keys = pl::experiment_schema().keys();
+  std::string key = keys[pick(rng, keys.size())].key;
+  if (pick(rng, 4) == 0) key += random_key(rng);
+  static const char* const values[] = {"0.5",      "-1",   "\"NaN\"", "abc",  "",
+                                       "[1,2,3]",  "{}",   "1e400",   "true", "\"\xff\"",
+                                       "[[[[[[[[", "null", "3.0"};
+  std::string assignment = key + "=" + values[pick(rng, std::size(values))];
+  if (pick(rng, 10) == 0) assignment = key;  // no '='
+  if (pick(rng, 10) == 0) assignment += std::string(100, '[');
+  return assignment;
+}
+
+enum class Outcome { ok, config_error };
+
+// Returns how the case ended; fails the test on anything but ConfigError.
+Outcome run_case(const std::string& text, const std::vector<std::string>& overrides) {
+  try {
+    json config = pl::parse_json_text(text, "fuzz.json");
+    if (config.is_object())
+      for (const std::string& assignment : overrides) pl::apply_override(config, assignment);
+    const json resolved = pl::resolve(config, "fuzz.json");
+    pl::material_from(resolved);
+    return Outcome::ok;
+  } catch (const ConfigError& e) {
+    const std::string message = e.what();
+    EXPECT_FALSE(message.empty());
+    for (unsigned char c : message) {
+      EXPECT_TRUE(c >= 0x20 && c < 0x7f) << "unprintable byte in: " << message;
+      if (!(c >= 0x20 && c < 0x7f)) break;
+    }
+    return Outcome::config_error;
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "a " << typeid(e).name() << " escaped: " << e.what();
+  } catch (...) {
+    ADD_FAILURE() << "a non-std exception escaped";
+  }
+  return Outcome::config_error;
+}
+
+TEST(ConfigFuzz, ThreeThousandMutationsEndInSuccessOrConfigError) {
+  const json valid = json::parse(kValidConfig);
+  ASSERT_NO_THROW(pl::resolve(valid));
+  Rng rng(20240601);
+  int successes = 0, errors = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    json config = valid;
+    const std::size_t tree_mutations = pick(rng, 3);
+    for (std::size_t m = 0; m < tree_mutations && !config.empty(); ++m) mutate_tree(config, rng);
+    std::string text = config.dump(pick(rng, 2) ? 2 : -1);
+    if (pick(rng, 2)) mutate_text(text, rng);
+    std::vector<std::string> overrides;
+    if (pick(rng, 3) == 0) overrides.push_back(random_override(rng));
+    const Outcome outcome = run_case(text, overrides);
+    (outcome == Outcome::ok ? successes : errors)++;
+    if (::testing::Test::HasFailure()) {
+      ADD_FAILURE() << "trial " << trial << " input (first 300 bytes): " << text.substr(0, 300);
+      break;
+    }
+  }
+  RecordProperty("successes", successes);
+  RecordProperty("config_errors", errors);
+  EXPECT_GT(successes, 100) << "the mutations should leave some configurations valid";
+  EXPECT_GT(errors, 1000);
+}
+
+}  // namespace
