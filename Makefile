@@ -3,15 +3,34 @@
 #   make test     build and run every test (CTest)
 #   make test-sanitize   unit tests under AddressSanitizer + UndefinedBehaviorSanitizer
 #   make bench    benchmark suite on the shared packings
+#   make quick | make paper   the experiment DAG of the study (runs/<exp>/), make -j2 for
+#                 independent branches side by side; EXP=<name> for experiments/<name>.json
 PYTHON ?= /usr/bin/python3
 BUILD ?= build
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 SHARED ?= $(abspath ../shared)
 BENCH_STEPS ?= 2000
+EXP ?= quick
+RUNS ?= runs
+BIN := $(BUILD)/bin
 
-.PHONY: all deps build test test-sanitize bench demo clean format
+.PHONY: all deps build test test-sanitize bench demo clean format quick paper run-experiment
 
-all: demo
+all: quick
+
+# Build first, then let a second make decide what is stale: the binaries are then plain files
+# whose times tell which checkpoints they invalidate.
+quick: build
+	$(MAKE) --no-print-directory run-experiment EXP=quick
+
+paper: build
+	$(MAKE) --no-print-directory run-experiment EXP=paper
+
+# The DAG (and its parameter stamps) is read only when an experiment is being run.
+ifneq ($(filter run-experiment experiment $(RUNS)/%,$(MAKECMDGOALS)),)
+run-experiment: experiment
+include experiments/dag.mk
+endif
 
 deps:
 	@scripts/install-deps

@@ -1,0 +1,58 @@
+# The paper's study as a make DAG (design.md): every target is one checkpoint written by one
+# stage executable from one input checkpoint. Included by the top-level Makefile with
+# EXP, RUNS, BIN and PYTHON set.
+#
+# specimen -> consolidated -> { mono_cons_{pos,neg} ; a (cyclic) -> b -> c -> d -> e }
+# each of a..e -> recon_X -> mono_X_{pos,neg}
+
+R := $(RUNS)/$(EXP)
+CONFIG := experiments/$(EXP).json
+P := $(R)/params
+STAGE_BINS := $(BIN)/dem-specimen $(BIN)/dem-consolidate $(BIN)/dem-cyclic $(BIN)/dem-shear
+
+# Parameter stamps and the branch list, regenerated from the experiment file on every make;
+# a stamp's time changes only when its content does.
+$(R)/dag.mk: $(CONFIG) scripts/experiment_stamps.py FORCE
+	@mkdir -p $(R)
+	@$(PYTHON) scripts/experiment_stamps.py $(CONFIG) $(R)
+-include $(R)/dag.mk
+$(P)/%.json: $(R)/dag.mk ;
+
+STATES := a $(BRANCHES)
+CHECKPOINTS := $(R)/specimen.h5 $(R)/consolidated.h5 $(R)/mono_cons_pos.h5 $(R)/mono_cons_neg.h5 \
+  $(foreach s,$(STATES),$(R)/$(s).h5 $(R)/recon_$(s).h5 $(R)/mono_$(s)_pos.h5 $(R)/mono_$(s)_neg.h5)
+
+.PHONY: experiment FORCE
+experiment: $(CHECKPOINTS)
+FORCE:
+
+$(R)/specimen.h5: $(P)/specimen.json $(BIN)/dem-specimen
+	$(BIN)/dem-specimen --config $(CONFIG) --out $@
+
+$(R)/consolidated.h5: $(R)/specimen.h5 $(P)/consolidation.json $(BIN)/dem-consolidate
+	$(BIN)/dem-consolidate --config $(CONFIG) --in $< --out $@ --section consolidation
+
+$(R)/mono_cons_%.h5: $(R)/consolidated.h5 $(P)/monotonic.json $(BIN)/dem-shear
+	$(BIN)/dem-shear --config $(CONFIG) --in $< --out $@ --monotonic $(if $(filter pos,$*),+,-)
+
+$(R)/a.h5: $(R)/consolidated.h5 $(P)/cyclic.json $(BIN)/dem-cyclic
+	$(BIN)/dem-cyclic --config $(CONFIG) --in $< --out $@
+
+# Branch X continues from the previous branch (the first from a) on to its residual strain.
+define branch_rule
+$(R)/$(1).h5: $(R)/$(BRANCH_FROM_$(1)).h5 $(P)/branches.json $(BIN)/dem-shear
+	$(BIN)/dem-shear --config $(CONFIG) --in $$< --out $$@ --to-strain $(BRANCH_STRAIN_$(1))
+endef
+$(foreach b,$(BRANCHES),$(eval $(call branch_rule,$(b))))
+
+$(R)/recon_%.h5: $(R)/%.h5 $(P)/reconsolidation.json $(BIN)/dem-consolidate
+	$(BIN)/dem-consolidate --config $(CONFIG) --in $< --out $@ --section reconsolidation
+
+$(R)/mono_%_pos.h5: $(R)/recon_%.h5 $(P)/monotonic.json $(BIN)/dem-shear
+	$(BIN)/dem-shear --config $(CONFIG) --in $< --out $@ --monotonic +
+
+$(R)/mono_%_neg.h5: $(R)/recon_%.h5 $(P)/monotonic.json $(BIN)/dem-shear
+	$(BIN)/dem-shear --config $(CONFIG) --in $< --out $@ --monotonic -
+
+# Checkpoints are results: never delete them as intermediates.
+.SECONDARY:
