@@ -16,7 +16,6 @@ $(R)/dag.mk: $(CONFIG) scripts/experiment_stamps.py FORCE
 	@mkdir -p $(R)
 	@$(PYTHON) scripts/experiment_stamps.py $(CONFIG) $(R)
 -include $(R)/dag.mk
-$(P)/%.json: $(R)/dag.mk ;
 
 STATES := a $(BRANCHES)
 CHECKPOINTS := $(R)/specimen.h5 $(R)/consolidated.h5 $(R)/mono_cons_pos.h5 $(R)/mono_cons_neg.h5 \

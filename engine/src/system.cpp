@@ -47,6 +47,17 @@ void System::validate_scene() const {
   if (cell.lees_edwards && !(cell.periodic[0] && cell.periodic[2]))
     fail("Lees-Edwards shear needs periodic x and z");
   if (walls.present() && cell.periodic[2]) fail("walls bound z, so z must not be periodic");
+  const size_t n = p.size();
+  for (const std::vector<double>* a : {&p.radius, &p.mass, &p.inertia})
+    if (a->size() != n) fail("particle arrays differ in length");
+  if (p.kind.size() != n || p.x.size() != n || p.v.size() != n || p.w.size() != n)
+    fail("particle arrays differ in length");
+  for (size_t w = 0; w < walls.list.size(); ++w)
+    for (uint32_t i : walls.list[w].pebbles)
+      if (i >= n || p.kind[i] != Kind::wall)
+        fail("wall " + std::to_string(w) + " lists particle index " + std::to_string(i) +
+             ", which is not a wall pebble");
+  if (!walls.list.empty() && !walls.present()) fail("a scene has either no walls or two");
   std::unordered_map<uint64_t, size_t> seen;
   for (size_t i = 0; i < p.size(); ++i) {
     std::ostringstream who;
@@ -63,6 +74,11 @@ void System::validate_scene() const {
 
 void System::derive_masses() {
   Particles& p = particles;
+  p.inv_mass.resize(p.size());
+  p.inv_inertia.resize(p.size());
+  p.force.resize(p.size(), Vec3::Zero());
+  p.torque.resize(p.size(), Vec3::Zero());
+  if (p.wraps.size() != p.size()) p.wraps.resize(p.size(), Image::Zero());
   for (size_t i = 0; i < p.size(); ++i) {
     const bool free = p.kind[i] == Kind::grain;
     p.inv_mass[i] = free ? 1.0 / (numerics.mass_scale * p.mass[i]) : 0.0;

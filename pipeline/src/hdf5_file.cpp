@@ -189,7 +189,7 @@ OpenDataset open_dataset(hid_t file, const std::string& label, const std::string
   const std::string object = "dataset " + path;
   if (!link_exists(file, path)) raise(label, object, "missing");
   Handle dataset(H5Dopen2(file, path.c_str(), H5P_DEFAULT), H5Dclose);
-  if (!dataset.valid()) raise_hdf5(label, object, "cannot open (is it a group?)");
+  if (!dataset.valid()) raise_hdf5(label, object, "cannot open as a dataset");
   Handle space(H5Dget_space(dataset.get()), H5Sclose);
   Handle type(H5Dget_type(dataset.get()), H5Tclose);
   if (!space.valid() || !type.valid()) raise_hdf5(label, object, "cannot read its shape or type");
@@ -298,7 +298,7 @@ std::vector<std::string> read_text(hid_t stored, hid_t space, size_t count, cons
   if (H5Tget_class(stored) != H5T_STRING)
     raise(label, object, "holds " + describe_type(stored) + ", expected text");
   const htri_t variable = H5Tis_variable_str(stored);
-  if (variable < 0) raise_hdf5(label, object, "cannot inspect its string type");
+  if (variable < 0) raise_hdf5(label, object, "cannot read its string type");
   std::vector<std::string> texts(count);
   if (count == 0) return texts;
   if (variable) {
@@ -447,7 +447,7 @@ std::vector<std::string> File::children(const std::string& group_path) const {
   const std::string object = "group " + group_path;
   if (!link_exists(id_, group_path)) raise(label_, object, "missing");
   Handle group(H5Gopen2(id_, group_path.c_str(), H5P_DEFAULT), H5Gclose);
-  if (!group.valid()) raise_hdf5(label_, object, "cannot open (is it a dataset?)");
+  if (!group.valid()) raise_hdf5(label_, object, "cannot open as a group");
   H5G_info_t info;
   if (H5Gget_info(group.get(), &info) < 0) raise_hdf5(label_, object, "cannot list");
   std::vector<std::string> names;
@@ -608,7 +608,7 @@ void write_attribute(hid_t file, const std::string& label, const std::string& ob
   const std::string where = attribute_object(object, name);
   if (!link_exists(file, object)) raise(label, where, "its object " + object + " is missing");
   const htri_t present = H5Aexists_by_name(file, object.c_str(), name.c_str(), H5P_DEFAULT);
-  if (present < 0) raise_hdf5(label, where, "cannot inspect");
+  if (present < 0) raise_hdf5(label, where, "cannot read");
   if (present > 0 && H5Adelete_by_name(file, object.c_str(), name.c_str(), H5P_DEFAULT) < 0)
     raise_hdf5(label, where, "cannot replace");
   Handle space(H5Screate(H5S_SCALAR), H5Sclose);
@@ -629,7 +629,7 @@ OpenAttribute open_attribute(hid_t file, const std::string& label, const std::st
   const std::string where = attribute_object(object, name);
   if (!link_exists(file, object)) raise(label, where, "missing (no object " + object + ")");
   const htri_t present = H5Aexists_by_name(file, object.c_str(), name.c_str(), H5P_DEFAULT);
-  if (present < 0) raise_hdf5(label, where, "cannot inspect");
+  if (present < 0) raise_hdf5(label, where, "cannot read");
   if (present == 0) raise(label, where, "missing");
   Handle attribute(H5Aopen_by_name(file, object.c_str(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT),
                    H5Aclose);

@@ -337,6 +337,13 @@ TEST(Checkpoint, OutOfRangeValuesAreNamedNotCrashedOn) {
 }  // namespace
 }  // namespace dem::pipeline
 
+// HDF5 1.10 leaks a little on some error paths while reading damaged metadata (the test below
+// provokes hundreds of those). That is the library's, not ours; keep LeakSanitizer builds
+// (DEM_SANITIZE) green. Without a sanitizer this hook is never called.
+extern "C" const char* __lsan_default_suppressions() {
+  return "leak:libhdf5\n";
+}
+
 namespace dem::pipeline {
 namespace {
 

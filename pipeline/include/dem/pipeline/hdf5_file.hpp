@@ -3,10 +3,13 @@
 // typed 1-D and [N,3] datasets, string datasets and scalar attributes. Every failure throws
 // std::runtime_error of the form "<file>: <object>: <problem>", e.g.
 // "checkpoint.h5: dataset /particles/radius: missing"; nothing is printed by HDF5 itself.
+// Files are written so that damage is detected rather than crashing HDF5: the 1.8 file format
+// (checksummed metadata), links and attributes kept in the object headers, text fixed-length.
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "dem/types.hpp"
