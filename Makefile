@@ -11,6 +11,7 @@ JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 SHARED ?= $(abspath ../shared)
 BENCH_STEPS ?= 2000
 EXP ?= quick
+EXPERIMENTS ?= experiments
 RUNS ?= runs
 BIN := $(BUILD)/bin
 

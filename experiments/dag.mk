@@ -6,7 +6,7 @@
 # each of a..e -> recon_X -> mono_X_{pos,neg}
 
 R := $(RUNS)/$(EXP)
-CONFIG := experiments/$(EXP).json
+CONFIG := $(EXPERIMENTS)/$(EXP).json
 P := $(R)/params
 STAGE_BINS := $(BIN)/dem-specimen $(BIN)/dem-consolidate $(BIN)/dem-cyclic $(BIN)/dem-shear
 

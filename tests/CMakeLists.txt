@@ -13,3 +13,8 @@ endfunction()
 
 dem_test_folder(engine_tests engine dem_engine)
 dem_test_folder(pipeline_tests pipeline dem_pipeline)
+
+# The whole DAG on a tiny specimen, driven through make as a user would.
+add_test(NAME e2e.tiny_dag
+         COMMAND bash ${CMAKE_SOURCE_DIR}/tests/e2e/tiny_dag.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+set_tests_properties(e2e.tiny_dag PROPERTIES LABELS e2e TIMEOUT 900 RUN_SERIAL TRUE)
