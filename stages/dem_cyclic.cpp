@@ -25,6 +25,7 @@ void cyclic(StageRun& run) {
   const double amplitude = csr * p0;
   const double reference = ctl.value("strain_reference_m", shear_displacement(s));
   LoadingLoop loop(run, "cyclic", reference);
+  loop.check_quasi_static(rate, "cyclic.strain_rate");
 
   int direction = +1;          // first loading towards positive gamma
   int64_t completed = 0;       // full cycles: +amp, -amp, back to loading positive

@@ -32,6 +32,7 @@ void shear(StageRun& run) {
     series_name = "shear_to_" + std::to_string(target);
   }
   LoadingLoop loop(run, series_name, reference);
+  loop.check_quasi_static(rate, monotonic ? "monotonic.strain_rate" : "cyclic.strain_rate");
   const double start = loop.strain();
   const int direction = target >= start ? +1 : -1;
   set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate}, true);

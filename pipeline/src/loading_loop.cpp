@@ -1,6 +1,8 @@
 #include "dem/pipeline/loading_loop.hpp"
 
 #include <cmath>
+#include <cstdio>
+#include <stdexcept>
 
 #include "dem/pipeline/config.hpp"
 
@@ -29,6 +31,21 @@ double LoadingLoop::inertial_number(double p) const {
 
 double LoadingLoop::quasi_static_rate(double p) const {
   return max_inertial_ / (mean_diameter_ * std::sqrt(density_ / std::max(p, 1e3)));
+}
+
+void LoadingLoop::check_quasi_static(double rate, const std::string& rate_key) const {
+  dem::System probe = run_.system;  // forces on a copy: they advance the contact springs
+  probe.compute_forces();
+  const double p = stress_state(probe).p;
+  const double inertial = dem::inertial_number(rate, mean_diameter_, density_, p);
+  if (inertial > max_inertial_) {
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "%s = %g 1/s gives an inertial number %.3g at p' = %.4g Pa, above "
+                  "numerics.max_inertial_number = %.3g (quasi-static needs a rate <= %.3g 1/s)",
+                  rate_key.c_str(), rate, inertial, p, max_inertial_, quasi_static_rate(p));
+    throw std::invalid_argument(buf);
+  }
 }
 
 const dem::Measurements& LoadingLoop::sample() {
