@@ -15,6 +15,7 @@
 #include "dem/pipeline/build_info.hpp"
 #include "dem/pipeline/config.hpp"
 #include "dem/pipeline/state_hash.hpp"
+#include "dem/pipeline/xdmf.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -140,6 +141,14 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
     if (!in_path.empty() && fs::exists(out_path) && fs::exists(in_path) &&
         fs::equivalent(in_path, out_path))
       throw std::invalid_argument("--out " + out_path + " is the input checkpoint");
+    // Fail before hours of computing, not after: the output folder must exist and be writable.
+    {
+      fs::path dir = fs::path(out_path).parent_path();
+      if (dir.empty()) dir = ".";
+      if (!fs::is_directory(dir) || access(dir.c_str(), W_OK) != 0)
+        throw std::runtime_error(out_path + ": the output folder " + dir.string() +
+                                 " does not exist or is not writable");
+    }
     run.config = load_experiment(config_path, overrides);
     event["config"] = run.config;
     event["experiment"] = run.config["name"];
@@ -178,6 +187,7 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
     event["status"] = "ok";
     run.extras.events.push_back(event);
     write_checkpoint(out_path, run.system, run.extras);
+    write_xdmf_sidecar_or_warn(out_path, run.system.particles.size(), spec.executable);
     append_line(events_path, event.dump());
     std::fprintf(stderr, "[%s] wrote %s (%s, state %s) in %s s\n", spec.stage.c_str(),
                  out_path.c_str(), run.output_kind.c_str(), output_hash.substr(0, 12).c_str(),
