@@ -1,5 +1,5 @@
 # Entry points for users and CI. The build itself is CMake (Release by default).
-#   make          install missing packages, build, run the default job
+#   make          install missing packages, build, run the quick experiment
 #   make test     build and run every test (CTest)
 #   make test-sanitize   unit tests under AddressSanitizer + UndefinedBehaviorSanitizer
 #   make bench    benchmark suite on the shared packings
@@ -15,7 +15,7 @@ EXPERIMENTS ?= experiments
 RUNS ?= runs
 BIN := $(BUILD)/bin
 
-.PHONY: all deps build test test-sanitize bench demo clean format quick paper run-experiment
+.PHONY: all deps build test test-sanitize bench clean format quick paper run-experiment
 
 all: quick
 
@@ -47,13 +47,8 @@ test: build
 
 test-sanitize: deps
 	cmake -S . -B $(BUILD)-sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDEM_SANITIZE=ON
-	cmake --build $(BUILD)-sanitize -j $(JOBS) --target engine_tests pipeline_tests
-	ctest --test-dir $(BUILD)-sanitize --output-on-failure -j $(JOBS)
-
-# The default job until the experiment DAG lands: a short benchmark of the engine on the
-# shared 4,000-grain packing (constant-volume Lees-Edwards shear, Table 1 law).
-demo: build
-	$(BUILD)/bin/dem-bench --packing $(SHARED)/bench/packing_N4000.csv --steps 500 --repeats 1
+	cmake --build $(BUILD)-sanitize -j $(JOBS)
+	ctest --test-dir $(BUILD)-sanitize --output-on-failure -j $(JOBS) -LE e2e
 
 bench: build
 	@for p in packing_N4000 packing_N20000; do for t in 1 2; do \
