@@ -233,9 +233,11 @@ void import_csv(StageRun& run) {
   loop.compute_forces();
   loop.sample();
   loop.finish();
-  // No step was taken: the forces just computed advanced the contact springs of a copy only.
+  // The forces just computed advanced the contact springs: start the state afresh from the
+  // file, keeping the numerics (the reference `s` is run.system itself).
+  const NumericsSettings numerics = s.numerics;
   run.system = read_packing_csv(path, material_from(run.config));
-  run.system.numerics = s.numerics;
+  run.system.numerics = numerics;
   run.system.initialize();
   run.output_kind = "specimen";
   run.extras.controller["strain_reference_m"] = 0.0;

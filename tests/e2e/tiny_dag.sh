@@ -57,4 +57,14 @@ fi
 grep -q "needs one of" "$work/err" || fail "unclear error: $(cat "$work/err")"
 [ ! -e "$work/bad.h5" ] || fail "an output was written on failure"
 tail -1 "$work/events.jsonl" | grep -q '"status":"failed"' || fail "failure not recorded"
+# A packing with a NaN, and one with a negative radius: clear errors, nothing written.
+printf '# Lx Ly Lz = 1e-3 1e-3 1e-3\n1e-4,2e-4,3e-4,nan\n' > "$work/nan.csv"
+printf '# Lx Ly Lz = 1e-3 1e-3 1e-3\n1e-4,2e-4,3e-4,-1e-4\n' > "$work/neg.csv"
+for bad in nan neg; do
+  if "$bin/dem-specimen" --config "$cfg" --from-csv "$work/$bad.csv" --out "$work/$bad.h5" 2>"$work/err"; then
+    fail "dem-specimen accepted $bad.csv"
+  fi
+  grep -q "$bad.csv:2" "$work/err" || fail "error does not name the file and line: $(cat "$work/err")"
+  [ ! -e "$work/$bad.h5" ] || fail "an output was written for $bad.csv"
+done
 echo "e2e tiny DAG: all checks passed"

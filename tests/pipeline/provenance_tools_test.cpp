@@ -1,0 +1,455 @@
+// End-to-end tests of dem-inspect, dem-provenance and the XDMF sidecar on a tiny lineage made
+// with the stage binaries themselves. Each test builds only the stages it needs: ctest runs
+// every test in its own process, so nothing can be shared between them.
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "dem/measure.hpp"
+#include "dem/pipeline/checkpoint.hpp"
+#include "dem/pipeline/hdf5_file.hpp"
+#include "dem/pipeline/xdmf.hpp"
+#include "scenes.hpp"
+
+extern char** environ;
+
+namespace dem::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+// A folder per test (named after it), removed afterwards.
+class TestDir {
+ public:
+  TestDir() {
+    const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    path_ = fs::temp_directory_path() /
+            ("dem_provenance_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TestDir() {
+    std::error_code ignored;
+    fs::remove_all(path_, ignored);
+  }
+  std::string file(const std::string& name) const { return (path_ / name).string(); }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+struct Outcome {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+// Runs a program without a shell; `environment` entries ("NAME=value") are added to ours.
+Outcome run_program(const std::vector<std::string>& arguments, const fs::path& log_dir,
+                    const std::vector<std::string>& environment = {}) {
+  static int counter = 0;
+  const std::string tag = std::to_string(counter++);
+  const std::string out_path = (log_dir / ("out_" + tag + ".txt")).string();
+  const std::string err_path = (log_dir / ("err_" + tag + ".txt")).string();
+  std::vector<char*> argv;
+  for (const std::string& a : arguments) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  std::vector<char*> envp;
+  for (char** e = environ; *e != nullptr; ++e) envp.push_back(*e);
+  for (const std::string& e : environment) envp.push_back(const_cast<char*>(e.c_str()));
+  envp.push_back(nullptr);
+
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = 0;
+  const int spawned = posix_spawnp(&pid, argv[0], &actions, nullptr, argv.data(), envp.data());
+  posix_spawn_file_actions_destroy(&actions);
+  Outcome outcome;
+  if (spawned != 0) {
+    ADD_FAILURE() << "cannot start " << arguments[0];
+    return outcome;
+  }
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  outcome.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  outcome.out = read_text(out_path);
+  outcome.err = read_text(err_path);
+  fs::remove(out_path);
+  fs::remove(err_path);
+  return outcome;
+}
+
+std::string bin(const std::string& name) {
+  return std::string(DEM_BIN_DIR) + "/" + name;
+}
+
+size_t count_of(const std::string& text, const std::string& piece) {
+  size_t count = 0;
+  for (size_t at = text.find(piece); at != std::string::npos; at = text.find(piece, at + 1))
+    ++count;
+  return count;
+}
+
+// A lineage that runs in about a second per stage: few grains, a fast generation (a higher
+// inertial-number limit and generation pressure), short relaxation, one cycle.
+class Lineage {
+ public:
+  explicit Lineage(const TestDir& dir) : dir_(dir) {
+    const json config = {
+        {"name", "tiny"},
+        {"material", json::object()},
+        {"numerics", {{"sample_interval", 200}, {"max_inertial_number", 0.01}, {"threads", 1}}},
+        {"specimen", {{"n_grains", 150}, {"relax_steps", 500}, {"generation_pressure", 2e4}}},
+        {"cyclic", {{"strain_rate", 5.0}, {"cycles", 1}}},
+        {"monotonic", {{"strain_rate", 5.0}, {"max_strain", 0.002}}}};
+    std::ofstream(config_path()) << config.dump(2);
+  }
+  std::string config_path() const { return dir_.file("tiny.json"); }
+
+  // Runs one stage from the last output (if any) to `out`; returns its path.
+  std::string stage(const std::string& executable, const std::string& out,
+                    const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> command = {bin(executable), "--config", config_path(), "--out",
+                                        dir_.file(out)};
+    if (!last_.empty()) {
+      command.push_back("--in");
+      command.push_back(last_);
+    }
+    command.insert(command.end(), extra.begin(), extra.end());
+    const Outcome outcome = run_program(command, dir_.path());
+    EXPECT_EQ(outcome.exit_code, 0) << executable << ": " << outcome.err;
+    last_ = dir_.file(out);
+    ++events_;
+    return last_;
+  }
+  size_t events() const { return events_; }
+
+ private:
+  const TestDir& dir_;
+  std::string last_;
+  size_t events_ = 0;
+};
+
+// ---- dem-inspect --------------------------------------------------------------------------
+
+TEST(ProvenanceTools, InspectJsonSummarizesTheCheckpoint) {
+  TestDir dir;
+  Lineage lineage(dir);
+  lineage.stage("dem-specimen", "specimen.h5");
+  const std::string path = lineage.stage("dem-consolidate", "consolidated.h5");
+
+  const Outcome outcome = run_program({bin("dem-inspect"), path, "--json"}, dir.path());
+  ASSERT_EQ(outcome.exit_code, 0) << outcome.err;
+  const json summary = json::parse(outcome.out);
+  for (const char* key : {"n_particles", "n_contacts", "step", "time", "strain_zx", "stress", "p",
+                          "tau", "void_ratio", "coordination", "state_hash", "n_events"})
+    EXPECT_TRUE(summary.contains(key)) << key;
+  ASSERT_EQ(summary["stress"].size(), 6u);
+  for (const char* component : {"xx", "yy", "zz", "xy", "xz", "yz"})
+    EXPECT_TRUE(summary["stress"][component].is_number()) << component;
+
+  const LoadedCheckpoint checkpoint = read_checkpoint(path);
+  EXPECT_EQ(summary["state_hash"], checkpoint.state_hash);
+  EXPECT_EQ(summary["n_events"], lineage.events());
+  EXPECT_EQ(summary["n_particles"], checkpoint.system.particles.size());
+  EXPECT_EQ(summary["step"], checkpoint.system.step);
+  EXPECT_DOUBLE_EQ(summary["time"].get<double>(), checkpoint.system.time);
+  EXPECT_EQ(summary["kind"], "consolidated");
+  EXPECT_EQ(summary["experiment"], "tiny");
+  EXPECT_EQ(summary["engine_version"], checkpoint.extras.events.back()["engine_version"]);
+
+  // The same numbers as measuring the state directly; forces on a copy, as the tool does.
+  System measured = checkpoint.system;
+  measured.compute_forces();
+  const Measurements m = measure(measured);
+  EXPECT_DOUBLE_EQ(summary["p"].get<double>(), m.p);
+  EXPECT_DOUBLE_EQ(summary["tau"].get<double>(), m.tau);
+  EXPECT_DOUBLE_EQ(summary["stress"]["zz"].get<double>(), m.stress(2, 2));
+  EXPECT_DOUBLE_EQ(summary["stress"]["xz"].get<double>(), m.stress(0, 2));
+  EXPECT_DOUBLE_EQ(summary["void_ratio"].get<double>(), m.void_ratio);
+  EXPECT_DOUBLE_EQ(summary["coordination"].get<double>(), m.coordination);
+  EXPECT_EQ(summary["n_contacts"], m.grain_contacts + m.wall_contacts);
+  EXPECT_EQ(summary["n_grains"], m.grains);
+  // Consolidated to the default 100 kPa.
+  EXPECT_NEAR(summary["p"].get<double>(), 1e5, 2e4);
+  // A consolidation ends where its strain reference is set.
+  EXPECT_NEAR(summary["strain_zx"].get<double>(), 0.0, 1e-12);
+
+  // Inspecting changed nothing: the file still reads and hashes the same.
+  EXPECT_EQ(read_checkpoint(path).state_hash, checkpoint.state_hash);
+
+  const Outcome table = run_program({bin("dem-inspect"), path}, dir.path());
+  EXPECT_EQ(table.exit_code, 0) << table.err;
+  EXPECT_NE(table.out.find("void ratio"), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find(" Pa"), std::string::npos) << table.out;
+}
+
+TEST(ProvenanceTools, InspectRefusesMissingAndDamagedFilesInOneLine) {
+  TestDir dir;
+  const std::string damaged = dir.file("damaged.h5");
+  std::ofstream(damaged) << "not a checkpoint";
+  for (const std::string& path : {dir.file("missing.h5"), damaged}) {
+    const Outcome outcome = run_program({bin("dem-inspect"), path, "--json"}, dir.path());
+    EXPECT_EQ(outcome.exit_code, 1) << path;
+    EXPECT_TRUE(outcome.out.empty()) << outcome.out;
+    EXPECT_EQ(outcome.err.rfind("dem-inspect: error: ", 0), 0u) << outcome.err;
+    EXPECT_EQ(count_of(outcome.err, "\n"), 1u) << outcome.err;
+  }
+}
+
+// ---- dem-provenance verify ----------------------------------------------------------------
+
+TEST(ProvenanceTools, VerifyReplaysTheWholeLineage) {
+  TestDir dir;
+  Lineage lineage(dir);
+  lineage.stage("dem-specimen", "specimen.h5");
+  lineage.stage("dem-consolidate", "consolidated.h5", {"--section", "consolidation"});
+  lineage.stage("dem-cyclic", "cyclic.h5");
+  // A negative target: the replay must pass it so that it does not read as an option.
+  lineage.stage("dem-shear", "sheared.h5", {"--to-strain=-0.0005"});
+  const std::string leaf = lineage.stage("dem-run", "run.h5", {"--steps", "40"});
+
+  const std::string scratch = dir.file("replay");
+  const Outcome outcome =
+      run_program({bin("dem-provenance"), "verify", leaf, "--scratch", scratch}, dir.path());
+  EXPECT_EQ(outcome.exit_code, 0) << outcome.out << outcome.err;
+  EXPECT_EQ(count_of(outcome.out, "✓"), lineage.events() + 1) << outcome.out;
+  EXPECT_EQ(count_of(outcome.out, "✗"), 0u) << outcome.out;
+  // Built together with the stages: the same engine, so no version warning.
+  EXPECT_EQ(outcome.err.find("replayed with engine"), std::string::npos) << outcome.err;
+
+  // A --scratch folder is kept: the replayed states are there and equal the originals.
+  const LoadedCheckpoint original = read_checkpoint(leaf);
+  const std::string last = std::to_string(lineage.events() - 1);
+  EXPECT_TRUE(fs::exists(fs::path(scratch) / "config_0.json"));
+  EXPECT_EQ(read_checkpoint(scratch + "/state_" + last + ".h5").state_hash, original.state_hash);
+}
+
+TEST(ProvenanceTools, VerifyFailsWhenTheRecordedLineageWasAltered) {
+  TestDir dir;
+  Lineage lineage(dir);
+  lineage.stage("dem-specimen", "specimen.h5");
+  const std::string leaf = lineage.stage("dem-consolidate", "consolidated.h5");
+  const LoadedCheckpoint original = read_checkpoint(leaf);
+
+  // Rewriting the provenance leaves the System, and so the stored state hash, valid: only
+  // the replay can tell.
+  CheckpointExtras altered = original.extras;
+  const std::string forged(64, '0');
+  altered.events[0]["output_state_hash"] = forged;
+  const std::string forged_path = dir.file("forged_output.h5");
+  write_checkpoint(forged_path, original.system, altered);
+  ASSERT_EQ(read_checkpoint(forged_path).state_hash, original.state_hash);
+
+  // The default scratch folder goes under TMPDIR and is removed afterwards.
+  const fs::path tmpdir = dir.path() / "tmp";
+  fs::create_directories(tmpdir);
+  const Outcome forged_output = run_program({bin("dem-provenance"), "verify", forged_path},
+                                            dir.path(), {"TMPDIR=" + tmpdir.string()});
+  EXPECT_NE(forged_output.exit_code, 0) << forged_output.out;
+  EXPECT_NE(forged_output.out.find("✗ 1/2 specimen"), std::string::npos) << forged_output.out;
+  EXPECT_NE(forged_output.out.find("expected " + forged), std::string::npos) << forged_output.out;
+  EXPECT_TRUE(fs::is_empty(tmpdir));
+
+  // A broken input chain is caught even though every replay reproduces its own record.
+  altered = original.extras;
+  altered.events[1]["input_state_hash"] = forged;
+  const std::string broken_chain = dir.file("forged_input.h5");
+  write_checkpoint(broken_chain, original.system, altered);
+  const Outcome chain = run_program({bin("dem-provenance"), "verify", broken_chain}, dir.path());
+  EXPECT_NE(chain.exit_code, 0) << chain.out;
+  EXPECT_NE(chain.out.find("input hash chain broken"), std::string::npos) << chain.out;
+
+  // A lineage cannot name an arbitrary program to run.
+  altered = original.extras;
+  altered.events[0]["executable"] = "/bin/sh";
+  const std::string foreign = dir.file("foreign.h5");
+  write_checkpoint(foreign, original.system, altered);
+  const Outcome refused = run_program({bin("dem-provenance"), "verify", foreign}, dir.path());
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_NE(refused.err.find("not a dem-* stage"), std::string::npos) << refused.err;
+
+  const Outcome show = run_program({bin("dem-provenance"), "show", leaf}, dir.path());
+  EXPECT_EQ(show.exit_code, 0) << show.err;
+  EXPECT_NE(show.out.find("[1/2 specimen]"), std::string::npos) << show.out;
+  EXPECT_NE(show.out.find("[2/2 consolidate]"), std::string::npos) << show.out;
+  EXPECT_NE(show.out.find(original.state_hash.substr(0, 12)), std::string::npos) << show.out;
+}
+
+// A checkpoint of a small scene whose lineage is one crafted specimen event: for the replay's
+// refusals, which need no stage to have run.
+std::string crafted_checkpoint(const TestDir& dir, const std::string& name, const json& arguments) {
+  const System system = test::make_scene(test::Boundary::walls);
+  CheckpointExtras extras;
+  extras.experiment = "crafted";
+  extras.kind = "specimen";
+  extras.controller = json::object();
+  extras.model = json::object();
+  extras.events = {{{"stage", "specimen"},
+                    {"executable", "dem-specimen"},
+                    {"engine_version", "crafted"},
+                    {"arguments", arguments},
+                    {"config", {{"name", "crafted"}}},
+                    {"output_state_hash", std::string(64, 'a')},
+                    {"status", "ok"}}};
+  const std::string path = dir.file(name);
+  write_checkpoint(path, system, extras);
+  return path;
+}
+
+TEST(ProvenanceTools, VerifyReportsArgumentsItCannotReplayAndStagesThatFail) {
+  TestDir dir;
+  const std::string unknown = crafted_checkpoint(dir, "unknown.h5", {{"speed", 3}});
+  const Outcome refused = run_program({bin("dem-provenance"), "verify", unknown}, dir.path());
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_NE(refused.err.find("cannot replay argument speed = 3"), std::string::npos) << refused.err;
+  // A different engine is worth a warning, not a failure by itself.
+  EXPECT_NE(refused.err.find("warning: events recorded by engine crafted"), std::string::npos)
+      << refused.err;
+
+  // dem-specimen has no --steps: the replay fails, and says why in one line.
+  const std::string failing = crafted_checkpoint(dir, "failing.h5", {{"steps", 5}});
+  const Outcome failed = run_program({bin("dem-provenance"), "verify", failing}, dir.path());
+  EXPECT_EQ(failed.exit_code, 1);
+  EXPECT_NE(failed.out.find("✗ 1/1 specimen dem-specimen {\"steps\":5}: replay failed: "
+                            "dem-specimen exit status 2"),
+            std::string::npos)
+      << failed.out;
+  EXPECT_NE(failed.out.find("--steps=5"), std::string::npos) << failed.out;
+}
+
+// ---- dem-provenance archive ---------------------------------------------------------------
+
+TEST(ProvenanceTools, ArchiveBundlesEventsConfigsSeriesHashesAndFigures) {
+  TestDir dir;
+  Lineage lineage(dir);
+  const std::string specimen = lineage.stage("dem-specimen", "specimen.h5");
+  fs::create_directories(dir.path() / "figures");
+  std::ofstream(dir.file("figures/fig3.svg")) << "<svg/>";
+
+  const std::string tarball = dir.file("bundle.tar.gz");
+  const Outcome outcome =
+      run_program({bin("dem-provenance"), "archive", specimen, "--out", tarball}, dir.path());
+  ASSERT_EQ(outcome.exit_code, 0) << outcome.err;
+  for (const fs::directory_entry& entry : fs::directory_iterator(dir.path()))
+    EXPECT_EQ(entry.path().filename().string().find(".tmp."), std::string::npos)
+        << "temporary left behind: " << entry.path();
+
+  const Outcome listing = run_program({"tar", "tzf", tarball}, dir.path());
+  ASSERT_EQ(listing.exit_code, 0) << listing.err;
+  const std::string folder = "bundle/runs/tiny/specimen/";
+  for (const std::string& member :
+       {folder + "events.jsonl", folder + "config_0.json", folder + "hashes.txt",
+        folder + "series/0_specimen.csv", std::string("bundle/runs/tiny/figures/fig3.svg")})
+    EXPECT_NE(listing.out.find(member + "\n"), std::string::npos) << member << "\n" << listing.out;
+
+  const LoadedCheckpoint checkpoint = read_checkpoint(specimen);
+  const Outcome csv =
+      run_program({"tar", "xzOf", tarball, folder + "series/0_specimen.csv"}, dir.path());
+  const auto& series = checkpoint.extras.series.at(0);
+  std::string header;
+  for (const std::string& column : series.columns) header += (header.empty() ? "" : ",") + column;
+  EXPECT_EQ(csv.out.substr(0, csv.out.find('\n')), header);
+  EXPECT_EQ(count_of(csv.out, "\n"), series.rows.size() + 1);
+
+  const Outcome hashes = run_program({"tar", "xzOf", tarball, folder + "hashes.txt"}, dir.path());
+  EXPECT_NE(hashes.out.find("specimen.h5 " + checkpoint.state_hash), std::string::npos)
+      << hashes.out;
+  const Outcome events = run_program({"tar", "xzOf", tarball, folder + "events.jsonl"}, dir.path());
+  EXPECT_EQ(json::parse(events.out.substr(0, events.out.find('\n'))),
+            checkpoint.extras.events.at(0));
+
+  // Nothing is written when an input is missing.
+  const std::string refused_tarball = dir.file("refused.tar.gz");
+  const Outcome refused = run_program({bin("dem-provenance"), "archive", specimen,
+                                       dir.file("missing.h5"), "--out", refused_tarball},
+                                      dir.path());
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_EQ(count_of(refused.err, "\n"), 1u) << refused.err;
+  EXPECT_FALSE(fs::exists(refused_tarball));
+}
+
+// ---- XDMF sidecar -------------------------------------------------------------------------
+
+TEST(ProvenanceTools, StagesWriteAnXdmfSidecarThatNamesTheCheckpointDatasets) {
+  TestDir dir;
+  Lineage lineage(dir);
+  const std::string specimen = lineage.stage("dem-specimen", "specimen.h5");
+  const std::string sidecar = dir.file("specimen.xmf");
+  ASSERT_EQ(xdmf_sidecar_path(specimen), sidecar);
+  ASSERT_TRUE(fs::exists(sidecar));
+  const std::string xml = read_text(sidecar);
+
+  const size_t n = read_checkpoint(specimen).system.particles.size();
+  EXPECT_EQ(xml, xdmf_sidecar_text("specimen.h5", n));
+  EXPECT_NE(xml.find("Version=\"3.0\""), std::string::npos);
+  EXPECT_NE(xml.find("TopologyType=\"Polyvertex\" NumberOfElements=\"" + std::to_string(n)),
+            std::string::npos);
+  EXPECT_NE(xml.find("GeometryType=\"XYZ\""), std::string::npos);
+  // By base name only, so that the pair can be moved together.
+  EXPECT_EQ(xml.find(dir.path().string()), std::string::npos);
+
+  // Every referenced dataset exists with the shape the sidecar declares.
+  const hdf5::File file = hdf5::File::open_read_only(specimen);
+  for (const char* vectors : {"position", "velocity", "angular_velocity"}) {
+    EXPECT_NE(xml.find("Dimensions=\"" + std::to_string(n) +
+                       " 3\" NumberType=\"Float\" "
+                       "Precision=\"8\">specimen.h5:/particles/" +
+                       vectors + "<"),
+              std::string::npos)
+        << vectors;
+    EXPECT_EQ(file.read_vec3s(std::string("/particles/") + vectors, n).size(), n);
+  }
+  EXPECT_NE(xml.find("NumberType=\"Float\" Precision=\"8\">specimen.h5:/particles/radius<"),
+            std::string::npos);
+  EXPECT_EQ(file.read_vector<double>("/particles/radius", n).size(), n);
+  EXPECT_NE(xml.find("NumberType=\"UChar\" Precision=\"1\">specimen.h5:/particles/kind<"),
+            std::string::npos);
+  EXPECT_EQ(file.read_vector<uint8_t>("/particles/kind", n).size(), n);
+}
+
+TEST(ProvenanceTools, XdmfSidecarEscapesTheFileNameAndNeverReplacesTheCheckpoint) {
+  TestDir dir;
+  const std::string odd = dir.file("a&b<c>.h5");
+  write_xdmf_sidecar(odd, 7);
+  const std::string xml = read_text(dir.file("a&b<c>.xmf"));
+  EXPECT_NE(xml.find(">a&amp;b&lt;c&gt;.h5:/particles/position<"), std::string::npos) << xml;
+  EXPECT_NE(xml.find("NumberOfElements=\"7\""), std::string::npos);
+
+  const std::string named_like_sidecar = dir.file("state.xmf");
+  std::ofstream(named_like_sidecar) << "checkpoint bytes";
+  EXPECT_THROW(write_xdmf_sidecar(named_like_sidecar, 7), std::runtime_error);
+  EXPECT_EQ(read_text(named_like_sidecar), "checkpoint bytes");
+  EXPECT_FALSE(write_xdmf_sidecar_or_warn(named_like_sidecar, 7, "test"));
+
+  // A folder that cannot be written: a warning, no exception.
+  EXPECT_FALSE(write_xdmf_sidecar_or_warn(dir.file("no/such/folder/x.h5"), 7, "test"));
+}
+
+}  // namespace
+}  // namespace dem::pipeline
