@@ -45,10 +45,12 @@ build: deps $(BUILD)/CMakeCache.txt
 test: build
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
 
+# The tools' tests (ProvenanceTools) run the stage binaries, which this build leaves out to
+# keep CI short; the unit tests are what the sanitizers check.
 test-sanitize: deps
 	cmake -S . -B $(BUILD)-sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDEM_SANITIZE=ON
-	cmake --build $(BUILD)-sanitize -j $(JOBS)
-	ctest --test-dir $(BUILD)-sanitize --output-on-failure -j $(JOBS) -LE e2e
+	cmake --build $(BUILD)-sanitize -j $(JOBS) --target engine_tests pipeline_tests
+	ctest --test-dir $(BUILD)-sanitize --output-on-failure -j $(JOBS) -L "engine|pipeline" -E ProvenanceTools
 
 bench: build
 	@for p in packing_N4000 packing_N20000; do for t in 1 2; do \

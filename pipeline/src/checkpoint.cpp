@@ -1,5 +1,7 @@
 #include "dem/pipeline/checkpoint.hpp"
 
+#include "dem/pipeline/clock.hpp"
+
 #include <ctime>
 #include <exception>
 #include <new>
@@ -19,15 +21,6 @@ using hdf5::File;
 constexpr uint8_t flag_active = 1u << 0;
 constexpr uint8_t flag_slip = 1u << 1;
 constexpr uint8_t flag_rolling_slip = 1u << 2;
-
-std::string utc_now_iso8601() {
-  const std::time_t now = std::time(nullptr);
-  std::tm utc{};
-  gmtime_r(&now, &utc);
-  char text[32];
-  std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &utc);
-  return text;
-}
 
 std::string dump_json(const nlohmann::json& value, const std::string& what) {
   try {
@@ -130,7 +123,7 @@ void write_contents(File& f, const System& system, const std::vector<StoredConta
   f.create_group("/meta");
   f.set_int64_attribute("/meta", "format_version", checkpoint_format_version);
   f.set_string_attribute("/meta", "engine_version", engine_version());
-  f.set_string_attribute("/meta", "created_utc", utc_now_iso8601());
+  f.set_string_attribute("/meta", "created_utc", utc_now());
   f.set_string_attribute("/meta", "state_hash", hash);
   f.set_string_attribute("/meta", "experiment", extras.experiment);
   f.set_string_attribute("/meta", "kind", extras.kind);

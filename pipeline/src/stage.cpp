@@ -13,6 +13,7 @@
 #include "dem/measure.hpp"
 #include "dem/pipeline/atomic_file.hpp"
 #include "dem/pipeline/build_info.hpp"
+#include "dem/pipeline/clock.hpp"
 #include "dem/pipeline/config.hpp"
 #include "dem/pipeline/state_hash.hpp"
 #include "dem/pipeline/xdmf.hpp"
@@ -24,15 +25,6 @@
 namespace dem::pipeline {
 
 namespace fs = std::filesystem;
-
-std::string utc_now() {
-  const std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
-}
 
 int configured_threads(const nlohmann::json& config) {
   const int64_t t = integer_at(config, "numerics.threads");

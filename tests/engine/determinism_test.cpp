@@ -23,14 +23,8 @@ System sheared_run(int threads, int steps) {
 #else
   (void)threads;
 #endif
-  Material m;
-  System s = test::load_bench_packing(test::bench_path("packing_N4000.csv"), m);
-  s.cell.lees_edwards = true;
-  s.cell.shear_rate = 200.0;  // fast, so that the run includes neighbour rebuilds
-  s.numerics.skin = 1e-5;
-  s.numerics.dt = 7.5e-8;
-  s.initialize();
-  s.add_affine_velocity(Vec3::Zero(), s.cell.shear_rate);
+  // Fast shear, so that the run includes neighbour rebuilds.
+  System s = test::sheared_bench_packing(200.0, 7.5e-8);
   s.run(steps);
   return s;
 }

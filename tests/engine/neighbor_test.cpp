@@ -101,14 +101,7 @@ TEST(NeighborSearch, RejectsABoxShorterThanTheCutoff) {
 TEST(NeighborSearch, HistorySurvivesRebuildsAndWrapping) {
   // Shear a periodic packing under Lees-Edwards for many rebuilds: the contact set and its
   // history after rebuilding must be the set before (nothing lost, nothing re-keyed wrongly).
-  Material m;
-  System s = test::load_bench_packing(test::bench_path("packing_N4000.csv"), m);
-  s.cell.lees_edwards = true;
-  s.cell.shear_rate = 200.0;
-  s.numerics.skin = 1e-5;
-  s.numerics.dt = 7.5e-8;
-  s.initialize();
-  s.add_affine_velocity(Vec3::Zero(), s.cell.shear_rate);
+  System s = test::sheared_bench_packing(200.0, 7.5e-8);
   size_t checked = 0;
   for (int step = 0; step < 3000; ++step) {
     s.compute_forces();

@@ -117,20 +117,8 @@ TEST(Stress, RigidRotationOfAPrestressedClusterRotatesForcesAndStress) {
   EXPECT_LT((after.stress - expected).norm(), 1e-9 * before.stress.norm());
 }
 
-System sheared_bench_packing() {
-  Material m;
-  System s = test::load_bench_packing(test::bench_path("packing_N4000.csv"), m);
-  s.cell.lees_edwards = true;
-  s.cell.shear_rate = 10.0;
-  s.numerics.skin = 1e-5;
-  s.numerics.dt = 7.5426379313334191e-08;
-  s.initialize();
-  s.add_affine_velocity(Vec3::Zero(), s.cell.shear_rate);
-  return s;
-}
-
 TEST(ReferenceKernel, FastKernelMatchesPlainKernelOnARealPacking) {
-  System s = sheared_bench_packing();
+  System s = test::sheared_bench_packing(10.0);
   ReferenceStepper ref(s);
   const int steps = 12;  // the plain kernel is O(N^2): 0.4 s per step here
   for (int step = 0; step < steps; ++step) {

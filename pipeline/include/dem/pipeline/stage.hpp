@@ -53,6 +53,5 @@ int configured_threads(const nlohmann::json& config);
 void apply_numerics(StageRun& run);
 // The contact-law identity recorded in /model.
 nlohmann::json model_identity(const dem::Material& m);
-std::string utc_now();
 
 }  // namespace dem::pipeline
