@@ -3,8 +3,9 @@
 #   make test     build and run every test (CTest)
 #   make test-sanitize   unit tests under AddressSanitizer + UndefinedBehaviorSanitizer
 #   make bench    benchmark suite on the shared packings
-#   make quick | make paper   the experiment DAG of the study (runs/<exp>/), make -j2 for
-#                 independent branches side by side; EXP=<name> for experiments/<name>.json
+#   make quick | make paper   the experiment DAG of the study (runs/<exp>/), then its figures
+#                 and report; make -j2 for independent branches side by side
+#   make figures EXP=<name>   figures and report of runs/<name>/
 PYTHON ?= /usr/bin/python3
 BUILD ?= build
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
@@ -23,9 +24,14 @@ all: quick
 # whose times tell which checkpoints they invalidate.
 quick: build
 	$(MAKE) --no-print-directory run-experiment EXP=quick
+	$(MAKE) --no-print-directory figures-only EXP=quick
 
 paper: build
 	$(MAKE) --no-print-directory run-experiment EXP=paper
+	$(MAKE) --no-print-directory figures-only EXP=paper
+
+# Figures and report: make figures EXP=quick|paper (after a run).
+include analysis/figures.mk
 
 # The DAG (and its parameter stamps) is read only when an experiment is being run.
 ifneq ($(filter run-experiment experiment $(RUNS)/%,$(MAKECMDGOALS)),)

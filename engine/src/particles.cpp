@@ -1,6 +1,8 @@
 #include "dem/particles.hpp"
 
 #include <numbers>
+#include <stdexcept>
+#include <string>
 
 namespace dem {
 
@@ -27,6 +29,12 @@ size_t Particles::add(uint64_t stable_id, Kind k, double r, double density, cons
   force.push_back(Vec3::Zero());
   torque.push_back(Vec3::Zero());
   return id.size() - 1;
+}
+
+size_t Particles::index_of(uint64_t stable_id) const {
+  for (size_t i = 0; i < id.size(); ++i)
+    if (id[i] == stable_id) return i;
+  throw std::out_of_range("no particle with id " + std::to_string(stable_id));
 }
 
 size_t Particles::grain_count() const {

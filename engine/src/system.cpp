@@ -127,12 +127,77 @@ void System::rebuild() {
   // Collect the live histories under keys that do not depend on how particles are wrapped.
   std::vector<StoredContact> live = stored_contacts();
   wrap_positions();
+  sort_particles_spatially();
   reference_positions = particles.x;
   reference_cell = cell;
   ++rebuild_count;
   // A live history without a pair now belongs to spheres that separated; it would be
   // cleared at the next evaluation anyway.
   build_pairs(&live, false);
+}
+
+namespace {
+
+// Interleaves the low 21 bits of three integers: the Morton (Z-order) code.
+uint64_t spread_bits(uint64_t v) {
+  v &= 0x1FFFFF;
+  v = (v | v << 32) & 0x1F00000000FFFFull;
+  v = (v | v << 16) & 0x1F0000FF0000FFull;
+  v = (v | v << 8) & 0x100F00F00F00F00Full;
+  v = (v | v << 4) & 0x10C30C30C30C30C3ull;
+  v = (v | v << 2) & 0x1249249249249249ull;
+  return v;
+}
+
+template <class T>
+void permute(std::vector<T>& values, const std::vector<uint32_t>& order) {
+  std::vector<T> out(values.size());
+  for (size_t k = 0; k < order.size(); ++k) out[k] = values[order[k]];
+  values.swap(out);
+}
+
+}  // namespace
+
+void System::sort_particles_spatially() {
+  Particles& p = particles;
+  const size_t n = p.size();
+  if (n < 2) return;
+  Vec3 lo = p.x[0], hi = p.x[0];
+  for (const Vec3& x : p.x) lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
+  // Cells of about one grain diameter: finer ordering buys nothing.
+  double rmax = 0.0;
+  for (double r : p.radius) rmax = std::max(rmax, r);
+  const double cell_size = std::max(2.0 * rmax, 1e-300);
+  std::vector<std::pair<uint64_t, uint64_t>> code(n);  // (Morton code, id)
+  for (size_t i = 0; i < n; ++i) {
+    uint64_t c[3];
+    for (int a = 0; a < 3; ++a)
+      c[a] = static_cast<uint64_t>(std::min((p.x[i][a] - lo[a]) / cell_size, 2097151.0));
+    code[i] = {spread_bits(c[0]) | spread_bits(c[1]) << 1 | spread_bits(c[2]) << 2, p.id[i]};
+  }
+  std::vector<uint32_t> order(n);
+  for (size_t i = 0; i < n; ++i) order[i] = static_cast<uint32_t>(i);
+  std::sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return code[a] < code[b]; });
+  bool identity = true;
+  for (size_t k = 0; k < n && identity; ++k) identity = order[k] == k;
+  if (identity) return;
+  permute(p.id, order);
+  permute(p.kind, order);
+  permute(p.radius, order);
+  permute(p.mass, order);
+  permute(p.inertia, order);
+  permute(p.x, order);
+  permute(p.v, order);
+  permute(p.w, order);
+  permute(p.wraps, order);
+  permute(p.inv_mass, order);
+  permute(p.inv_inertia, order);
+  permute(p.force, order);
+  permute(p.torque, order);
+  std::vector<uint32_t> new_index(n);
+  for (size_t k = 0; k < n; ++k) new_index[order[k]] = static_cast<uint32_t>(k);
+  for (Wall& wall : walls.list)
+    for (uint32_t& i : wall.pebbles) i = new_index[i];
 }
 
 std::vector<StoredContact> System::stored_contacts() const {

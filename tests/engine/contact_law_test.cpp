@@ -25,7 +25,7 @@ struct HeldContact {
   Vec3 x2, v2 = Vec3::Zero(), w1 = Vec3::Zero(), w2 = Vec3::Zero();
   ContactHistory history;
   bool translation_free = true, rotation_free = false, spin1_free = false;
-  ContactResult last{};
+  ContactResult last{Vec3::Zero(), Vec3::Zero(), 0.0};
   Vec3 m1 = Vec3::Zero(), m2 = Vec3::Zero();
 
   // A small overlap keeps the geometric stiffness -F_n/D of the tilting normal negligible

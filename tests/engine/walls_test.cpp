@@ -47,7 +47,7 @@ TEST(Walls, WallStressEqualsLoveStressForAGrainInEquilibrium) {
   const double rg = 1e-4;
   EXPECT_NEAR(meas.stress(2, 2), expected * (rg - overlap / 2) / (rg - overlap), 1e-9 * expected);
   EXPECT_EQ(meas.wall_contacts, 2u);
-  EXPECT_NEAR(s.particles.force[2].norm(), 0.0, 1e-12 * s.material.kn * overlap);
+  EXPECT_NEAR(s.particles.force[s.particles.index_of(2)].norm(), 0.0, 1e-12 * s.material.kn * overlap);
 }
 
 TEST(Walls, ShearingWallsDragTheGrainAndReportTau) {
@@ -59,18 +59,19 @@ TEST(Walls, ShearingWallsDragTheGrainAndReportTau) {
   EXPECT_GT(meas.wall_tau, 0.0);  // the material resists positive shear
   EXPECT_NEAR(s.walls.top().displacement.x(), 200 * 1e-8 * 1e-3, 1e-18);
   // Pebbles move with their wall.
-  EXPECT_NEAR(s.particles.x[1].x() - 3e-4, s.walls.top().displacement.x(), 1e-15);
+  EXPECT_NEAR(s.particles.x[s.particles.index_of(1)].x() - 3e-4, s.walls.top().displacement.x(), 1e-15);
 }
 
 TEST(Walls, PebblesFollowLateralStrainOfTheCell) {
   System s = squeezed_grain(0.0);
   s.cell.strain_rate = Vec3(-2.0, 1.0, 0.0);
-  const Vec3 ratio0 = s.particles.x[0].cwiseQuotient(s.cell.lengths);
+  const Vec3 ratio0 = s.particles.x[s.particles.index_of(0)].cwiseQuotient(s.cell.lengths);
   s.run(1000);
-  const Vec3 ratio = s.particles.x[0].cwiseQuotient(s.cell.lengths);
+  const size_t pebble = s.particles.index_of(0);
+  const Vec3 ratio = s.particles.x[pebble].cwiseQuotient(s.cell.lengths);
   EXPECT_NEAR(ratio.x(), ratio0.x(), 1e-12);
   EXPECT_NEAR(ratio.y(), ratio0.y(), 1e-12);
-  EXPECT_DOUBLE_EQ(s.particles.x[0].z(), s.walls.bottom().z);
+  EXPECT_DOUBLE_EQ(s.particles.x[pebble].z(), s.walls.bottom().z);
 }
 
 }  // namespace

@@ -42,27 +42,42 @@ struct ContactResult {
   double normal_spring;   // F_n^l (N)
 };
 
-// Exact rotation of a vector stored in the plane of n_old into the plane of n_new, followed
-// by the rotation about n_new by angle phi; the stored vector behaves as if glued to the pair.
-inline Vec3 transport_to_plane(const Vec3& v, const Vec3& n_old, const Vec3& n_new, double phi) {
-  Vec3 r = v;
-  const double c = n_old.dot(n_new);
-  if (c > -0.999999) {
-    // Rodrigues' formula for the rotation taking n_old onto n_new, written without
-    // trigonometric functions: axis*sin = n_old x n_new, cos = n_old . n_new.
-    const Vec3 axis = n_old.cross(n_new);
-    r = v * c + axis.cross(v) + axis * (axis.dot(v) / (1.0 + c));
-  }
-  if (phi != 0.0) {
-    // Cayley form of the rotation about n_new: orthogonal to round-off at any angle, and
-    // equal to the exact rotation by phi up to O(phi^3) (phi ~ 1e-6 per step here).
+#define DEM_INLINE inline __attribute__((always_inline))
+
+// The rotation that carries vectors stored in the plane of n_old into the plane of n_new as if
+// glued to the pair: the tilt n_old -> n_new, then the twirl by phi about n_new. Built once per
+// contact and step, applied to the shear force and the rolling moment.
+class FrameTransport {
+ public:
+  DEM_INLINE FrameTransport(const Vec3& n_old, const Vec3& n_new, double phi)
+      : n_(n_new), cos_tilt_(n_old.dot(n_new)), axis_(n_old.cross(n_new)) {
+    // Rodrigues' formula without trigonometric functions: axis*sin = n_old x n_new,
+    // cos = n_old . n_new; singular only for a reversed normal, where nothing sensible exists.
+    tilt_ = cos_tilt_ > -0.999999;
+    axis_scale_ = tilt_ ? 1.0 / (1.0 + cos_tilt_) : 0.0;
+    // Cayley form of the rotation about n_new: orthogonal to round-off at any angle and equal
+    // to the rotation by phi up to O(phi^3) (phi ~ 1e-6 per step here).
     const double t = 0.5 * phi;
     const double inv = 1.0 / (1.0 + t * t);
-    const double cs = (1.0 - t * t) * inv;
-    const double sn = 2.0 * t * inv;
-    r = r * cs + n_new.cross(r) * sn + n_new * (n_new.dot(r) * (1.0 - cs));
+    cos_twirl_ = (1.0 - t * t) * inv;
+    sin_twirl_ = 2.0 * t * inv;
   }
-  return r - n_new * n_new.dot(r);
+  DEM_INLINE Vec3 apply(const Vec3& v) const {
+    Vec3 r = tilt_ ? Vec3(v * cos_tilt_ + axis_.cross(v) + axis_ * (axis_.dot(v) * axis_scale_)) : v;
+    r = r * cos_twirl_ + n_.cross(r) * sin_twirl_ + n_ * (n_.dot(r) * (1.0 - cos_twirl_));
+    return r - n_ * n_.dot(r);
+  }
+
+ private:
+  Vec3 n_;
+  double cos_tilt_;
+  Vec3 axis_;
+  bool tilt_;
+  double axis_scale_, cos_twirl_, sin_twirl_;
+};
+
+inline Vec3 transport_to_plane(const Vec3& v, const Vec3& n_old, const Vec3& n_new, double phi) {
+  return FrameTransport(n_old, n_new, phi).apply(v);
 }
 
 // --- Parts -----------------------------------------------------------------------------
@@ -163,7 +178,7 @@ struct ContactLaw {
 
   // One step of an overlapping contact (PFC order, physics.md 1.4). `h` carries the stored
   // state in and out.
-  ContactResult evaluate(const ContactKinematics& k, ContactHistory& h) const {
+  DEM_INLINE ContactResult evaluate(const ContactKinematics& k, ContactHistory& h) const {
     const double dn = k.normal_rate * k.dt;  // normal increment (> 0 separating)
     double activation = 1.0;                 // fraction of the step spent in overlap
     if (!h.active) {
@@ -171,10 +186,9 @@ struct ContactLaw {
       h.rolling_moment.setZero();
       if (dn < 0.0) activation = std::min(1.0, k.overlap / (-dn));
     } else {
-      h.shear_force = transport_to_plane(h.shear_force, h.normal, k.normal, k.mean_spin * k.dt);
-      if constexpr (has_rolling)
-        h.rolling_moment =
-            transport_to_plane(h.rolling_moment, h.normal, k.normal, k.mean_spin * k.dt);
+      const FrameTransport transport(h.normal, k.normal, k.mean_spin * k.dt);
+      h.shear_force = transport.apply(h.shear_force);
+      if constexpr (has_rolling) h.rolling_moment = transport.apply(h.rolling_moment);
     }
     const double fn_spring = normal.force(k.overlap);
     h.slip = shear.update(h.shear_force, k.shear_velocity * (activation * k.dt), fn_spring);

@@ -28,6 +28,9 @@ struct Particles {
              const Vec3& velocity = Vec3::Zero(), const Vec3& spin = Vec3::Zero());
   bool is_grain(size_t i) const { return kind[i] == Kind::grain; }
   size_t grain_count() const;
+  // Current index of a stable id (particles are re-ordered at neighbour rebuilds); linear
+  // search, for tests and tools. Throws std::out_of_range for an unknown id.
+  size_t index_of(uint64_t stable_id) const;
 };
 
 double sphere_mass(double radius, double density);

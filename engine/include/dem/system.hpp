@@ -74,6 +74,9 @@ class System {
   void validate_scene() const;
   void derive_masses();
   void wrap_positions();
+  // Re-orders the particles along a Morton curve of their positions (ties by id), so that
+  // neighbours in space are neighbours in memory; wall pebble indices follow.
+  void sort_particles_spatially();
   void build_pairs(const std::vector<StoredContact>* histories, bool strict);
   void set_wall_kinematics();
   template <class Law>

@@ -1,0 +1,469 @@
+#!/usr/bin/python3
+"""The experiment's report: runs/<exp>/report.md, numbers beside the paper's, figures embedded.
+
+    report.py --tables runs/<exp>/tables --figures runs/<exp>/figures --out runs/<exp>/report.md
+              [--experiment NAME]
+
+Reads only the tools' tables (tables.py) and figures.py's index.json. Works on a partial run:
+what is missing is listed, and every number that needs it says so instead.
+"""
+
+import argparse
+import json
+import math
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import tables as tb  # noqa: E402
+
+# Checkpoints of the full study (design.md), in DAG order; branch names come from the run.
+CORE_STATES = ["specimen", "consolidated", "mono_cons_pos", "mono_cons_neg", "a"]
+PAPER_BRANCHES = ["b", "c", "d", "e"]
+PAPER_RESIDUAL_PERCENT = {"a": -5.1, "b": -3.0, "c": -2.0, "d": -1.0, "e": 2.8}
+PAPER_ANISOTROPY = {
+    "a": "pronounced: positive direction degrades, negative hardens",
+    "b": "weaker than [a]",
+    "c": "nearly isotropic",
+    "d": "reversed",
+    "e": "reversed, intensified",
+}
+LIQUEFACTION_RATIO = 0.05   # initial liquefaction: p' < 0.05 p'_0 (physics.md 4.2)
+DOUBLE_AMPLITUDE = 0.075    # double-amplitude shear strain criterion
+ZERO_STRESS_RATIO = 0.1     # zero-stress phase: |tau| < 0.1 tau_amp
+ANISOTROPY_STRAIN = 0.02    # strain at which the two monotonic directions are compared
+
+KPA = 1e-3
+
+
+def pct(value, digits=2, signed=True):
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "–"
+    return f"{value * 100:{'+' if signed else ''}.{digits}f} %"
+
+
+def num(value, fmt=".3f"):
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "–"
+    return format(value, fmt)
+
+
+def span(values, scale=1.0, fmt=".1f", unit=""):
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return "– (no samples)"
+    lo, hi, mid = values.min() * scale, values.max() * scale, np.median(values) * scale
+    return f"{lo:{fmt}}–{hi:{fmt}}{unit} (median {mid:{fmt}}{unit}, {values.size} samples)"
+
+
+def event_summary(tables, state, stage):
+    doc = tables.lineage(state)
+    for event in reversed(doc.get("events", []) if doc else []):
+        if event.get("stage") == stage:
+            return event.get("summary") or {}
+    return None
+
+
+def cycle_clock(rows):
+    """Cycles elapsed at every sample: reversal k (1-based) is k/2 cycles, linear in step in
+    between (the first quarter runs from the start to the first reversal). The stage loads
+    towards +tau_amp first, so two reversals make one cycle."""
+    reversals = tb.reversal_indices(rows["strain_zx"])
+    steps = rows["step"]
+    knots_step = [steps[0]] + [steps[k] for k in reversals]
+    knots_cycles = [0.0] + [0.5 * (k + 1) for k in range(len(reversals))]
+    clock = np.interp(steps, knots_step, knots_cycles)
+    if reversals and len(steps) > reversals[-1] + 1:
+        # After the last reversal: the final unloading to tau = 0 (a quarter cycle at most).
+        last = reversals[-1]
+        tail = np.arange(last, len(steps))
+        width = max(steps[-1] - steps[last], 1)
+        clock[tail] = knots_cycles[-1] + 0.25 * (steps[tail] - steps[last]) / width
+    return clock, reversals
+
+
+def liquefaction(rows, p0):
+    """First sample with p' < 0.05 p'0 and first with double-amplitude strain >= 7.5 % (over
+    the current and previous half-cycle), with the cycles elapsed at each."""
+    clock, reversals = cycle_clock(rows)
+    out = {"clock": clock, "reversals": reversals}
+    below = np.nonzero(rows["p"] < LIQUEFACTION_RATIO * p0)[0]
+    out["initial"] = int(below[0]) if below.size else None
+    out["min_p_ratio"] = float(np.min(rows["p"]) / p0)
+    gamma = rows["strain_zx"]
+    bounds = [0] + list(reversals)
+    da = np.zeros_like(gamma)
+    for k in range(len(gamma)):
+        # Window: from the reversal two before sample k (the start of the previous half-cycle).
+        before = [b for b in bounds if b <= k]
+        start = before[-2] if len(before) >= 2 else 0
+        da[k] = gamma[start : k + 1].max() - gamma[start : k + 1].min()
+    reached = np.nonzero(da >= DOUBLE_AMPLITUDE)[0]
+    out["double_amplitude"] = int(reached[0]) if reached.size else None
+    out["max_double_amplitude"] = float(da.max()) if da.size else None
+    return out
+
+
+def phases(rows, p0, amplitude, liq):
+    """Masks of the zero-stress and stress-recovery phases over the analysed window: after
+    initial liquefaction if it happened, else the last two cycles."""
+    n = len(rows["tau"])
+    reversals = liq["reversals"]
+    if liq["initial"] is not None:
+        start, window = liq["initial"], "after initial liquefaction (p′ < 0.05 p′₀)"
+    elif len(reversals) >= 4:
+        start, window = reversals[-4], "the last two cycles (no initial liquefaction reached)"
+    else:
+        start, window = 0, "the whole cyclic stage (fewer than two cycles, no liquefaction)"
+    in_window = np.arange(n) >= start
+    tau = rows["tau"]
+    zero = in_window & (np.abs(tau) < ZERO_STRESS_RATIO * amplitude)
+    growing = np.zeros(n, dtype=bool)
+    growing[1:] = tau[1:] * np.diff(tau) > 0  # |tau| increasing: stress being recovered
+    recovery = in_window & ~zero & growing
+    # Entries into and exits from the zero-stress phase (sample before / after a run).
+    entries, exits = [], []
+    for k in range(1, n):
+        if zero[k] and not zero[k - 1] and in_window[k - 1]:
+            entries.append(k - 1)
+        if zero[k - 1] and not zero[k]:
+            exits.append(k)
+    return {"window": window, "zero": zero, "recovery": recovery, "entries": entries,
+            "exits": exits}
+
+
+def monotonic_anisotropy(tables, base, p0):
+    """tau at +2 % of positive shear, tau at -2 % of negative shear (or at the ends of the
+    stages if they stop short), and A = (tau_pos + tau_neg)/p'0: A < 0 when the negative
+    direction is the stronger (the paper's [a]), > 0 when the positive is."""
+    result = {"tau_pos": None, "tau_neg": None, "A": None, "strain_note": ""}
+    for direction, sign in (("pos", 1.0), ("neg", -1.0)):
+        series = tables.series(f"mono_{base}_{direction}")
+        if series is None:
+            continue
+        mask = series.last_segment(prefix="monotonic")
+        if mask is None:
+            continue
+        rows = series.rows(mask)
+        value = tb.value_at_strain(rows["strain_zx"], rows["tau"], sign * ANISOTROPY_STRAIN)
+        if value is None:
+            value = float(rows["tau"][-1])
+            result["strain_note"] = f" (at the end, γ = {pct(rows['strain_zx'][-1])})"
+        result["tau_" + direction] = value
+    if result["tau_pos"] is not None and result["tau_neg"] is not None and p0:
+        result["A"] = (result["tau_pos"] + result["tau_neg"]) / p0
+    return result
+
+
+def sign_changes(points):
+    """Residual strains where a quantity changes sign, by linear interpolation between
+    neighbouring states sorted by residual strain. points: [(strain, value)]."""
+    points = sorted((s, v) for s, v in points if s is not None and v is not None)
+    crossings = []
+    for (s0, v0), (s1, v1) in zip(points, points[1:]):
+        if v0 == 0:
+            crossings.append(s0)
+        elif v0 * v1 < 0:
+            crossings.append(s0 + (s1 - s0) * v0 / (v0 - v1))
+    return crossings
+
+
+def dominant_arc(histogram):
+    """Paper-angle arc (degrees) of contiguous bins around the fullest one that hold more than
+    the isotropic share, with the two centrally symmetric halves folded together; the opposite
+    arc is the same +180 degrees. Returns (start, end) with 0 <= start < 180."""
+    fraction = histogram["fraction_paper_angle"]
+    width = float(histogram["bin_deg_hi"][0] - histogram["bin_deg_lo"][0])
+    half = len(fraction) // 2
+    folded = fraction[:half] + fraction[half:2 * half]
+    isotropic = 1.0 / half
+    peak = int(np.argmax(folded))
+    first = last = peak
+    while last - first + 1 < half and folded[(first - 1) % half] > isotropic:
+        first -= 1
+    while last - first + 1 < half and folded[(last + 1) % half] > isotropic:
+        last += 1
+    start, end = first * width, (last + 1) * width
+    if start < 0:
+        start, end = start + 180.0, end + 180.0
+    return start, end
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--tables", required=True)
+    parser.add_argument("--figures", required=True)
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--experiment")
+    args = parser.parse_args()
+    if not os.path.isdir(args.tables):
+        print(f"report.py: error: no table folder {args.tables}", file=sys.stderr)
+        return 1
+    tables = tb.Tables(args.tables)
+    experiment = args.experiment or tables.experiment() or "unknown"
+    lines = []
+    w = lines.append
+
+    present = set(tables.states())
+    residual_states = tables.residual_states()
+    branches = [s for s in residual_states if s != "a"] or PAPER_BRANCHES
+    expected = CORE_STATES + branches + [f"{p}_{s}" for s in ["a"] + branches
+                                         for p in ("recon",)] + \
+        [f"mono_{s}_{d}" for s in ["a"] + branches for d in ("pos", "neg")]
+    missing = [s for s in expected if s not in present]
+
+    w(f"# Report: experiment `{experiment}`")
+    w("")
+    w("Generated by `analysis/report.py` from the tables that `dem-series`, `dem-fabric` and "
+      "`dem-inspect` wrote from the checkpoints (`tables/`), beside the values the paper reports "
+      "in its text. Conventions (physics.md §0): SI inside, stresses in kPa here, "
+      "compression-positive; τ = τ_zx (> 0 resisting positive shear); γ = engineering γ_zx; "
+      "“positive direction” = increasing γ = the unloading direction at the end of cyclic shear.")
+    w("")
+    w("## Checkpoints")
+    w("")
+    w("| checkpoint | kind | step | state hash |")
+    w("|---|---|---|---|")
+    for state in expected + sorted(present - set(expected)):
+        if state in present:
+            doc = tables.lineage(state) or {}
+            w(f"| `{state}.h5` | {doc.get('kind', '?')} | {doc.get('step', '?')} | "
+              f"`{(tables.state_hash(state) or '?')[:16]}` |")
+    w("")
+    if missing:
+        w("**Missing checkpoints** (numbers that need them are shown as “–”): " +
+          ", ".join(f"`{m}.h5`" for m in missing) + ".")
+    else:
+        w("All checkpoints of the study are present.")
+    w("")
+
+    # --- Specimen and consolidation ------------------------------------------------------
+    summary_rows = []  # (quantity, this run, paper)
+    grains = None
+    for state in ("consolidated", "specimen", "a"):
+        info = tables.inspect(state)
+        if info and info.get("n_grains"):
+            grains = info["n_grains"]
+            break
+    summary_rows.append(("grains", str(grains) if grains else "–", "not given (PFC3D)"))
+    specimen = tables.inspect("specimen")
+    summary_rows.append(("void ratio before consolidation",
+                         num(specimen["void_ratio"], ".4f") if specimen else "–", "0.743"))
+    consolidated = tables.lineage("consolidated")
+    controller = (consolidated or {}).get("controller", {}) or {}
+    recorded = controller.get("recorded_pressures") or \
+        (event_summary(tables, "consolidated", "consolidate") or {}).get("recorded_pressures") or {}
+    e50 = recorded.get("50000", {}).get("void_ratio")
+    e100 = recorded.get("100000", {}).get("void_ratio")
+    e_cons = controller.get("void_ratio")
+    cc = (e50 - e100) / math.log10(2.0) if e50 is not None and e100 is not None else None
+    summary_rows.append(("void ratio after consolidation (100 kPa, settled)", num(e_cons, ".4f"),
+                         "not given"))
+    summary_rows.append(("void ratio at p′ = 50 / 100 kPa (first reached)",
+                         f"{num(e50, '.4f')} / {num(e100, '.4f')}", "not given"))
+    summary_rows.append(("C_c = (e₅₀ − e₁₀₀)/log₁₀2", num(cc, ".4f"),
+                         "“comparable to Toyoura sand” (≈ 0.01, range 0.005–0.03, physics.md §5)"))
+
+    # --- Cyclic shear --------------------------------------------------------------------
+    p0 = tb.reference_pressure(tables)
+    rows = tb.cyclic_rows(tables)
+    cyclic_text = []
+    micro = None
+    if rows is not None and len(rows["p"]) > 2 and p0:
+        amplitude = tb.shear_amplitude(rows) or float("nan")
+        liq = liquefaction(rows, p0)
+        clock, reversals = liq["clock"], liq["reversals"]
+        residual_a = tables.residual_strain("a")
+        summary = event_summary(tables, "a", "cyclic") or {}
+        cycles = summary.get("cycles", len(reversals) // 2)
+        summary_rows.append(("p′₀ (Pa) / τ_amp (kPa) / CSR",
+                             f"{p0:.0f} / {amplitude * KPA:.2f} / {amplitude / p0:.3f}",
+                             "100 kPa / 25 kPa / 0.25"))
+        summary_rows.append(("cycles of cyclic shear", str(cycles), "10"))
+        summary_rows.append(("residual strain at [a]", pct(residual_a), "−5.1 %"))
+        if liq["initial"] is not None:
+            k = liq["initial"]
+            text = (f"{clock[k]:.2f} cycles (sample at step {int(rows['step'][k])}, "
+                    f"γ = {pct(rows['strain_zx'][k])})")
+        else:
+            text = f"not reached (min p′/p′₀ = {liq['min_p_ratio']:.3f})"
+        summary_rows.append(("cycles to initial liquefaction, p′ < 0.05 p′₀", text,
+                             "not given (Toyoura simple shear at CSR 0.25: N_L ≈ 1–5)"))
+        if liq["double_amplitude"] is not None:
+            k = liq["double_amplitude"]
+            text = f"{clock[k]:.2f} cycles"
+        else:
+            text = f"not reached (max DA = {pct(liq['max_double_amplitude'], signed=False)})"
+        summary_rows.append(("cycles to double-amplitude γ = 7.5 %", text, "not given"))
+        stage_liq = summary.get("half_cycles_to_initial_liquefaction")
+        cyclic_text.append(
+            "Initial liquefaction is the first sample of the cyclic series with p′ < 0.05 p′₀ "
+            "(p′₀ = the consolidation target). Cycles are counted from the strain reversals: the "
+            "stage samples at every reversal, reversal k is k/2 cycles, linear in step between. "
+            "The double-amplitude strain at a sample is max γ − min γ over the current and the "
+            "previous half-cycle. The stage's own check (every 10 steps, finer than the series) "
+            f"recorded half_cycles_to_initial_liquefaction = {stage_liq} (−1: never).")
+
+        ph = phases(rows, p0, amplitude, liq)
+        micro = ph
+        Z, Zm = rows["coordination"], rows["mechanical_coordination"]
+        zero, rec = ph["zero"], ph["recovery"]
+        summary_rows.append(("P_s in the zero-stress phase", span(rows["P_s"][zero], 100, ".0f", " %"),
+                             "45–60 %"))
+        summary_rows.append(("P_r in the zero-stress phase", span(rows["P_r"][zero], 100, ".0f", " %"),
+                             "80–100 %"))
+        summary_rows.append(("P_s in the stress-recovery phase", span(rows["P_s"][rec], 100, ".0f", " %"),
+                             "≈ 45 %"))
+        summary_rows.append(("P_r in the stress-recovery phase", span(rows["P_r"][rec], 100, ".0f", " %"),
+                             "75–80 %"))
+        summary_rows.append(("Z = 2C/N in the zero-stress phase", span(Z[zero], 1, ".2f"),
+                             "drops sharply below 2.8–2.9"))
+        summary_rows.append(("Z = 2C/N in the stress-recovery phase", span(Z[rec], 1, ".2f"),
+                             "back to 2.8–2.9"))
+        summary_rows.append(("Z = 2C/N just before stress loss / just after recovery",
+                             f"{span(Z[ph['entries']], 1, '.2f')} / {span(Z[ph['exits']], 1, '.2f')}",
+                             "2.8–2.9 / 2.8–2.9"))
+        summary_rows.append(("mechanical Z_m, zero-stress / recovery",
+                             f"{span(Zm[zero], 1, '.2f')} / {span(Zm[rec], 1, '.2f')}",
+                             "(paper's convention likely 2C/N)"))
+        tol_zero = span(rows["P_s_tol"][zero], 100, ".0f", " %") if "P_s_tol" in rows else "–"
+        tol_rec = span(rows["P_r_tol"][rec], 100, ".0f", " %") if "P_r_tol" in rows else "–"
+        cyclic_text.append(
+            f"Phases, over {ph['window']}: the **zero-stress phase** is every sample with "
+            f"|τ| < {ZERO_STRESS_RATIO} τ_amp; the **stress-recovery phase** every sample with "
+            f"|τ| ≥ {ZERO_STRESS_RATIO} τ_amp whose |τ| grows (τ·Δτ > 0, loading towards a "
+            "reversal). “Before stress loss” is the sample just before each entry into the "
+            "zero-stress phase, “after recovery” the first sample after each exit.")
+        cyclic_text.append(
+            "**P_s, P_r** (physics.md §4.5): over the active grain–grain contacts (F_nˡ > 0), P_s is "
+            "the share whose trial shear force exceeded the slider limit μF_nˡ on the last step "
+            "(slip flag), P_r the share whose trial rolling moment exceeded μ_r R̄ F_nˡ "
+            "(rolling-slip flag). Tolerance variant |F_s| ≥ (1 − 10⁻⁶) μF_nˡ, "
+            f"|M_r| ≥ (1 − 10⁻⁶) μ_r R̄ F_nˡ: P_s in the zero-stress phase {tol_zero}, P_r in "
+            f"the recovery phase {tol_rec}. **Z** = 2C/N over all grains with C the active "
+            "grain–grain contacts; Z_m = (2C − N₁)/(N − N₀ − N₁).")
+    else:
+        cyclic_text.append("The cyclic stage (`a.h5`) is missing: no cyclic numbers.")
+
+    # --- Anisotropy after reconsolidation ------------------------------------------------
+    aniso_rows = []
+    points_A, points_axz = [], []
+    cons = monotonic_anisotropy(tables, "cons", p0)
+    for state in ["a"] + branches:
+        gamma = tables.residual_strain(state) if state in present else None
+        m = monotonic_anisotropy(tables, state, p0)
+        fabric = tables.fabric(f"recon_{state}")
+        histogram = tables.fabric_histogram(f"recon_{state}")
+        recon = tables.lineage(f"recon_{state}")
+        e_recon = ((recon or {}).get("controller") or {}).get("void_ratio")
+        arc = dominant_arc(histogram) if histogram is not None else None
+        a_xz = fabric.get("a_xz") if fabric else None
+        points_A.append((gamma, m["A"]))
+        points_axz.append((gamma, a_xz))
+        paper_gamma = PAPER_RESIDUAL_PERCENT.get(state)
+        aniso_rows.append((
+            f"[{state}]", pct(gamma), f"{paper_gamma:+.1f} %" if paper_gamma is not None else "–",
+            num(e_recon, ".4f"),
+            num(m["tau_pos"] * KPA if m["tau_pos"] is not None else None, ".1f"),
+            num(m["tau_neg"] * KPA if m["tau_neg"] is not None else None, ".1f") + m["strain_note"],
+            num(m["A"], "+.3f"), num(a_xz, "+.3f"), num(fabric.get("a") if fabric else None),
+            num(fabric["fourier"]["a2"] if fabric else None),
+            num(fabric["fourier"].get("theta_a_paper_deg") if fabric else None, ".0f"),
+            f"{arc[0]:.0f}–{arc[1]:.0f}°" if arc else "–",
+            PAPER_ANISOTROPY.get(state, "–")))
+    crossings_A = sign_changes(points_A)
+    crossings_axz = sign_changes(points_axz)
+    summary_rows.append(("residual strain where the monotonic anisotropy A changes sign",
+                         ", ".join(pct(c) for c in crossings_A) or "– (no sign change)",
+                         "≈ −2 % ([c]); not the midpoint −1.15 %"))
+    summary_rows.append(("residual strain where the fabric a_xz changes sign",
+                         ", ".join(pct(c) for c in crossings_axz) or "– (no sign change)",
+                         "≈ −2 % ([c] nearly isotropic)"))
+    for state, paper_arc in (("a", "90–160° / 270–340°"), ("e", "10–100° / 190–280°")):
+        histogram = tables.fabric_histogram(f"recon_{state}")
+        fabric = tables.fabric(f"recon_{state}")
+        if histogram is not None and fabric is not None:
+            start, end = dominant_arc(histogram)
+            text = (f"{start:.0f}–{end:.0f}° / {start + 180:.0f}–{end + 180:.0f}° "
+                    f"(Fourier θ_a = {fabric['fourier']['theta_a_paper_deg']:.0f}°)")
+        else:
+            text = f"– (recon_{state}.h5 missing)"
+        summary_rows.append((f"[{state}] rose peaks, paper angles", text, paper_arc))
+
+    # --- Write ---------------------------------------------------------------------------
+    w("## Summary beside the paper")
+    w("")
+    w("| quantity | this run | paper |")
+    w("|---|---|---|")
+    for quantity, ours, paper in summary_rows:
+        w(f"| {quantity} | {ours} | {paper} |")
+    w("")
+    w("## Cyclic shear: definitions")
+    w("")
+    for paragraph in cyclic_text:
+        w(paragraph)
+        w("")
+    w("## Anisotropy after reconsolidation")
+    w("")
+    w(f"τ₊ is τ at γ = +{ANISOTROPY_STRAIN * 100:.0f} % of the positive monotonic shear, τ₋ at "
+      f"γ = −{ANISOTROPY_STRAIN * 100:.0f} % of the negative one (strain of the monotonic stage); "
+      "**A = (τ₊ + τ₋)/p′₀**: < 0 when the negative direction is the stronger (the paper's [a]), "
+      "> 0 when the positive is. a_xz is the fabric deviator component (15/2)F′_xz of recon_X "
+      "(our angle θ: a_xz > 0 puts normals near 45°/225°, the paper's 135°/315°); a = √(3/2 a:a); "
+      "a₂ and θ_a the 2D Fourier fit in the xz-plane (θ_a in paper angles); the arc is the run "
+      "of 10° bins around the peak holding more than the isotropic share (paper angles).")
+    w("")
+    if cons["A"] is not None:
+        w(f"Baseline after the first consolidation (mono_cons): τ₊ = {cons['tau_pos'] * KPA:.1f} kPa, "
+          f"τ₋ = {cons['tau_neg'] * KPA:.1f} kPa, A = {cons['A']:+.3f} (inherent anisotropy of "
+          "the specimen).")
+        w("")
+    w("| state | γ_res | paper γ_res | e after recon | τ₊ (kPa) | τ₋ (kPa) | A | a_xz | a | a₂ | "
+      "θ_a paper (°) | peak arc (paper) | paper says |")
+    w("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for row in aniso_rows:
+        w("| " + " | ".join(row) + " |")
+    w("")
+    # Paths (not sign) of the states: branches reached by loading rather than unloading.
+    if residual_states:
+        ordered = [(s, tables.residual_strain(s)) for s in residual_states]
+        w("Order in which the residual states were reached: " +
+          " → ".join(f"[{s}] {pct(g)}" for s, g in ordered) + ".")
+        w("")
+
+    w("## Figures")
+    w("")
+    index_path = os.path.join(args.figures, "index.json")
+    index = json.load(open(index_path)) if os.path.exists(index_path) else {"figures": [], "skipped": []}
+    relative = os.path.relpath(args.figures, os.path.dirname(os.path.abspath(args.out)) or ".")
+    for figure in index.get("figures", []):
+        png = next((f for f in figure["files"] if f.endswith(".png")), None)
+        if png:
+            w(f"### {figure['title']}")
+            w("")
+            w(f"![{figure['name']}]({relative}/{png})")
+            w("")
+            w("Sources: " + ", ".join(f"`{s}.h5` `{(h or '?')[:16]}`"
+                                      for s, h in figure["sources"].items()))
+            w("")
+    for skipped in index.get("skipped", []):
+        w(f"- {skipped['figure']} not drawn: {skipped['reason']}")
+    if not os.path.exists(index_path):
+        w(f"- no figures: {index_path} not found (run figures.py first)")
+    w("")
+
+    text = "\n".join(lines)
+    temporary = args.out + ".tmp"
+    with open(temporary, "w") as f:
+        f.write(text)
+    os.replace(temporary, args.out)
+    print(f"report.py: wrote {args.out}" + (f" ({len(missing)} checkpoints missing)" if missing else ""),
+          file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
