@@ -1,7 +1,8 @@
 // dem-cyclic: constant-volume cyclic simple shear under strain-rate control (walls fixed
 // vertically, lateral lengths fixed). The shear direction reverses when tau reaches
-// +-CSR p'0; after the configured number of cycles the last unloading stops at tau = 0,
-// the residual state [a].
+// +-CSR p'0 (or at +-cyclic.max_strain, the double-amplitude limit, whichever comes first);
+// after the configured number of cycles the last unloading stops at tau = 0, the residual
+// state [a].
 #include <cmath>
 #include <cstdio>
 
@@ -34,6 +35,8 @@ void cyclic(StageRun& run) {
   double gamma_min = 0, gamma_max = 0;
   int64_t half_cycles = 0;
   nlohmann::json reversals = nlohmann::json::array();
+  int64_t strain_limited = 0;  // half-cycles ended by cyclic.max_strain
+  bool stopped_at_strain_limit = false;
   set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate}, true);
   const uint64_t check_interval = 10;
   bool done = false;
@@ -45,27 +48,30 @@ void cyclic(StageRun& run) {
       gamma_min = std::min(gamma_min, gamma);
       gamma_max = std::max(gamma_max, gamma);
       if (liquefaction_cycle < 0 && st.p < 0.05 * p0) liquefaction_cycle = half_cycles;
-      if (std::abs(gamma) > max_strain) {
-        throw std::runtime_error("shear strain " + std::to_string(gamma) +
-                                 " exceeded cyclic.max_strain = " + std::to_string(max_strain) +
-                                 " after " + std::to_string(completed) + " cycles");
-      }
+      // A liquefied specimen may flow far before tau recovers: like the double-amplitude limit
+      // of a laboratory test, cyclic.max_strain ends a half-cycle as the amplitude would.
+      const bool strain_limit = gamma * direction >= max_strain;
       if (unloading_to_zero) {
-        if (st.tau >= 0.0) {
+        if (st.tau >= 0.0 || strain_limit) {
+          if (strain_limit) stopped_at_strain_limit = true;
           loop.sample();
           set_rates(s, BoundaryRates{}, true);
           done = true;
         }
-      } else if (direction > 0 && st.tau >= amplitude) {
+      } else if (direction > 0 && (st.tau >= amplitude || strain_limit)) {
         direction = -1;
         ++half_cycles;
-        reversals.push_back({{"step", s.step}, {"strain", gamma}, {"tau", st.tau}, {"p", st.p}});
+        strain_limited += strain_limit;
+        reversals.push_back({{"step", s.step}, {"strain", gamma}, {"tau", st.tau}, {"p", st.p},
+                             {"strain_limited", strain_limit}});
         loop.sample();
         set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate}, true);
-      } else if (direction < 0 && st.tau <= -amplitude) {
+      } else if (direction < 0 && (st.tau <= -amplitude || strain_limit)) {
         ++half_cycles;
         ++completed;
-        reversals.push_back({{"step", s.step}, {"strain", gamma}, {"tau", st.tau}, {"p", st.p}});
+        strain_limited += strain_limit;
+        reversals.push_back({{"step", s.step}, {"strain", gamma}, {"tau", st.tau}, {"p", st.p},
+                             {"strain_limited", strain_limit}});
         loop.sample();
         direction = +1;
         if (completed >= cycles) unloading_to_zero = true;
@@ -88,6 +94,8 @@ void cyclic(StageRun& run) {
                  {"half_cycles_to_initial_liquefaction", liquefaction_cycle},
                  {"double_amplitude_strain", gamma_max - gamma_min},
                  {"reversals", reversals},
+                 {"strain_limited_half_cycles", strain_limited},
+                 {"final_unloading_stopped_at_strain_limit", stopped_at_strain_limit},
                  {"p_end", loop.last().p}};
 }
 

@@ -216,7 +216,8 @@ void generate(StageRun& run) {
   const Measurements& m = loop.last();
   run.output_kind = "specimen";
   run.extras.controller["strain_reference_m"] = shear_displacement(s);
-  run.summary = {{"grains", n}, {"class_counts", counts}, {"width_m", width}, {"height_m", s.volume() / (width * width)},
+  run.summary = {{"grains", n}, {"class_counts", counts}, {"width_m", s.cell.lengths.x()},
+                 {"height_m", walls ? s.walls.gap() : s.cell.lengths.z()},
                  {"void_ratio", m.void_ratio}, {"p", m.p}, {"coordination", m.coordination},
                  {"pebbles_per_wall", walls ? s.walls.bottom().pebbles.size() : 0}};
 }

@@ -511,13 +511,10 @@ Schema build_experiment_schema() {
       .require()
       .greater_than(0);
   s.add("cyclic.max_strain", ValueType::number,
-        "safety stop: the stage ends when |gamma_zx| reaches this (fraction)")
+        "strain limit: a half-cycle also ends when |gamma_zx| reaches this, as the "
+        "double-amplitude limit of a laboratory test (fraction)")
       .greater_than(0)
       .default_to(0.2);
-  s.add("cyclic.adaptive_rate", ValueType::boolean,
-        "lower the strain rate while the inertial number exceeds numerics.max_inertial_number "
-        "(flag)")
-      .default_to(false);
 
   s.add("branches", ValueType::object,
         "states a..e: shear from the cyclic end state to each residual strain (dem-shear)");

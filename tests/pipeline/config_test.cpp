@@ -412,8 +412,7 @@ json full_config() {
     "reconsolidation": {"p_target": 3e5, "tolerance": 2e-2, "max_strain_rate": 0.25,
                         "gain": 1.0, "unbalanced_ratio": 2e-3, "hold_steps": 0,
                         "max_steps": 1, "record_pressures": []},
-    "cyclic": {"csr": 0.1, "cycles": 3, "strain_rate": 5.0, "max_strain": 0.05,
-               "adaptive_rate": true},
+    "cyclic": {"csr": 0.1, "cycles": 3, "strain_rate": 5.0, "max_strain": 0.05},
     "branches": {"residual_strains": [-0.01, 0.01], "names": ["neg", "pos"]},
     "monotonic": {"strain_rate": 3.0, "max_strain": 0.3},
     "run": {"steps": 0}
