@@ -34,14 +34,19 @@ double LoadingLoop::quasi_static_rate(double p) const {
 }
 
 void LoadingLoop::check_quasi_static(double rate, const std::string& rate_key) const {
-  dem::System probe = run_.system;  // forces on a copy: they advance the contact springs
-  probe.compute_forces();
-  const double p = stress_state(probe).p;
+  // Judged at the consolidation stress p'0: a liquefied state (p' -> 0) cannot be sheared
+  // quasi-statically at any finite rate, and its inertial number is recorded in the series.
+  double p = run_.extras.controller.value("p0", 0.0);
+  if (!(p > 0.0)) {
+    dem::System probe = run_.system;  // forces on a copy: they advance the contact springs
+    probe.compute_forces();
+    p = stress_state(probe).p;
+  }
   const double inertial = dem::inertial_number(rate, mean_diameter_, density_, p);
   if (inertial > max_inertial_) {
     char buf[320];
     std::snprintf(buf, sizeof buf,
-                  "%s = %g 1/s gives an inertial number %.3g at p' = %.4g Pa, above "
+                  "%s = %g 1/s gives an inertial number %.3g at p'0 = %.4g Pa, above "
                   "numerics.max_inertial_number = %.3g (quasi-static needs a rate <= %.3g 1/s)",
                   rate_key.c_str(), rate, inertial, p, max_inertial_, quasi_static_rate(p));
     throw std::invalid_argument(buf);

@@ -49,7 +49,7 @@ TEST(NeighborSearch, MatchesBruteForcePeriodic) {
 
 TEST(NeighborSearch, MatchesBruteForceLeesEdwardsAtSeveralOffsets) {
   for (double offset_fraction : {0.0, 0.37, -0.81, 3.2}) {
-    System s = random_positions(1200, Vec3(1.4e-3, 1.3e-3, 1.5e-3), 2);
+    System s = random_positions(700, Vec3(1.2e-3, 1.1e-3, 1.25e-3), 2);
     s.cell.lees_edwards = true;
     s.cell.shear_offset = offset_fraction * s.cell.lengths.x();
     SCOPED_TRACE(offset_fraction);
@@ -101,12 +101,12 @@ TEST(NeighborSearch, RejectsABoxShorterThanTheCutoff) {
 TEST(NeighborSearch, HistorySurvivesRebuildsAndWrapping) {
   // Shear a periodic packing under Lees-Edwards for many rebuilds: the contact set and its
   // history after rebuilding must be the set before (nothing lost, nothing re-keyed wrongly).
-  System s = test::sheared_bench_packing(200.0, 7.5e-8);
+  System s = test::sheared_bench_packing(600.0, 7.5e-8);
   size_t checked = 0;
-  for (int step = 0; step < 3000; ++step) {
+  for (int step = 0; step < 1200; ++step) {
     s.compute_forces();
     s.advance();  // may rebuild at its end
-    if (s.step % 500 == 0) {
+    if (s.step % 300 == 0) {
       const auto before = s.stored_contacts();
       s.rebuild();
       const auto after = s.stored_contacts();

@@ -30,8 +30,9 @@ class LoadingLoop {
   double strain() const;                  // gamma_zx relative to the reference
   double inertial_number(double p) const;  // for the current boundary shear rate
   double quasi_static_rate(double p) const;  // strain rate that gives max_inertial_number at p
-  // Refuses a configured shear rate whose inertial number at the current p' exceeds
-  // numerics.max_inertial_number, naming the key, both numbers and p'.
+  // Refuses a configured shear rate whose inertial number at the consolidation stress p'0
+  // (the current p' if none is recorded) exceeds numerics.max_inertial_number, naming the
+  // key, both numbers and p'0.
   void check_quasi_static(double rate, const std::string& rate_key) const;
   const dem::Measurements& last() const { return recorder_.last(); }
   Progress& progress() { return progress_; }
