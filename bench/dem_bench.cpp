@@ -72,8 +72,10 @@ int main(int argc, char** argv) {
   std::string features = "full";
   app.add_option("--packing", packing, "packing CSV (shared/bench format)")->required();
   app.add_option("--steps", steps, "time steps per repeat")->check(CLI::PositiveNumber);
-  app.add_option("--threads", threads, "OpenMP threads (0 = default)")->check(CLI::NonNegativeNumber);
-  app.add_option("--repeats", repeats, "repeats; the median is reported")->check(CLI::PositiveNumber);
+  app.add_option("--threads", threads, "OpenMP threads (0 = default)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--repeats", repeats, "repeats; the median is reported")
+      ->check(CLI::PositiveNumber);
   app.add_option("--rate", rate, "engineering shear rate gamma_dot (1/s)");
   app.add_option("--skin", skin_fraction, "Verlet skin as a fraction of the mean grain diameter")
       ->check(CLI::NonNegativeNumber);
@@ -134,15 +136,16 @@ int main(int argc, char** argv) {
                             {"threads", threads}};
       std::cout << out.dump(2) << "\n";
     } else {
-      std::printf("%s: %zu particles, %.0f contacts (mean), %llu steps x %d repeats, %d threads, "
-                  "features %s, %llu rebuilds\n",
-                  packing.c_str(), loaded.particles.size(), contacts,
-                  static_cast<unsigned long long>(steps), repeats, threads, features.c_str(),
-                  static_cast<unsigned long long>(rebuilds));
-      std::printf("  ns per particle-step: %.1f (min %.1f, max %.1f)\n", median(per_particle), *pp_min,
-                  *pp_max);
-      std::printf("  ns per contact-step:  %.1f (min %.1f, max %.1f)\n", median(per_contact), *pc_min,
-                  *pc_max);
+      std::printf(
+          "%s: %zu particles, %.0f contacts (mean), %llu steps x %d repeats, %d threads, "
+          "features %s, %llu rebuilds\n",
+          packing.c_str(), loaded.particles.size(), contacts,
+          static_cast<unsigned long long>(steps), repeats, threads, features.c_str(),
+          static_cast<unsigned long long>(rebuilds));
+      std::printf("  ns per particle-step: %.1f (min %.1f, max %.1f)\n", median(per_particle),
+                  *pp_min, *pp_max);
+      std::printf("  ns per contact-step:  %.1f (min %.1f, max %.1f)\n", median(per_contact),
+                  *pc_min, *pc_max);
       std::printf("  wall time per repeat: %.3f s\n", median(walls));
     }
   } catch (const std::exception& e) {

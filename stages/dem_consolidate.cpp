@@ -12,7 +12,9 @@ using namespace dem::pipeline;
 
 namespace {
 
-std::string section_of(const StageRun& run) { return run.arguments.at("section").get<std::string>(); }
+std::string section_of(const StageRun& run) {
+  return run.arguments.at("section").get<std::string>();
+}
 
 void consolidate(StageRun& run) {
   const std::string sec = section_of(run);
@@ -58,8 +60,8 @@ void consolidate(StageRun& run) {
       for (auto it = record_pressures.begin(); it != record_pressures.end();) {
         if (st.p >= (1.0 - tolerance) * *it) {
           const Measurements m = loop.sample();
-          recorded[std::to_string(static_cast<long>(*it))] = {{"p", m.p}, {"void_ratio", m.void_ratio},
-                                                             {"step", s.step}};
+          recorded[std::to_string(static_cast<long>(*it))] = {
+              {"p", m.p}, {"void_ratio", m.void_ratio}, {"step", s.step}};
           it = record_pressures.erase(it);
         } else {
           ++it;
@@ -71,22 +73,25 @@ void consolidate(StageRun& run) {
         if (m.mean_unbalanced_ratio < unbalanced_limit) done = true;
       }
       char detail[160];
-      std::snprintf(detail, sizeof detail, "p'=%.2f kPa (target %.1f) worst axis error %.2f%%  e=%.4f",
-                    st.p / 1e3, target / 1e3, 100 * worst, loop.last().void_ratio);
-      const double fraction =
-          initial_error > tolerance ? std::log(initial_error / std::max(worst, tolerance)) /
-                                          std::log(initial_error / tolerance)
-                                    : 1.0;
-      loop.progress().update(0.9 * fraction + 0.1 * std::min(1.0, double(settled_since) / std::max<uint64_t>(hold_steps, 1)),
-                             detail);
+      std::snprintf(detail, sizeof detail,
+                    "p'=%.2f kPa (target %.1f) worst axis error %.2f%%  e=%.4f", st.p / 1e3,
+                    target / 1e3, 100 * worst, loop.last().void_ratio);
+      const double fraction = initial_error > tolerance
+                                  ? std::log(initial_error / std::max(worst, tolerance)) /
+                                        std::log(initial_error / tolerance)
+                                  : 1.0;
+      loop.progress().update(
+          0.9 * fraction +
+              0.1 * std::min(1.0, double(settled_since) / std::max<uint64_t>(hold_steps, 1)),
+          detail);
     }
     if (done) set_rates(s, BoundaryRates{}, true);
     loop.advance();
     if (!done && loop.steps() >= max_steps) {
       throw std::runtime_error("stress servo did not converge within " + key("max_steps") + " = " +
-                               std::to_string(max_steps) + " steps (p' = " +
-                               std::to_string(stress_state(s).p) + " Pa, target " +
-                               std::to_string(target) + " Pa)");
+                               std::to_string(max_steps) +
+                               " steps (p' = " + std::to_string(stress_state(s).p) +
+                               " Pa, target " + std::to_string(target) + " Pa)");
     }
   }
   loop.finish();
@@ -96,7 +101,9 @@ void consolidate(StageRun& run) {
   run.extras.controller["p0"] = target;
   run.extras.controller["void_ratio"] = m.void_ratio;
   run.extras.controller["recorded_pressures"] = recorded;
-  run.summary = {{"p", m.p}, {"void_ratio", m.void_ratio}, {"coordination", m.coordination},
+  run.summary = {{"p", m.p},
+                 {"void_ratio", m.void_ratio},
+                 {"coordination", m.coordination},
                  {"recorded_pressures", recorded}};
 }
 
@@ -107,13 +114,15 @@ int main(int argc, char** argv) {
   spec.executable = "dem-consolidate";
   spec.stage = "consolidate";
   spec.description = "isotropic (re)consolidation to a target mean effective stress";
-  spec.accepted_kinds = {"specimen", "consolidated", "reconsolidated", "cyclic", "sheared",
+  spec.accepted_kinds = {"specimen",  "consolidated", "reconsolidated", "cyclic", "sheared",
                          "monotonic", "run"};
   spec.add_options = [](CLI::App& app) {
     auto section = std::make_shared<std::string>("consolidation");
     app.add_option("--section", *section, "configuration section to use")
         ->check(CLI::IsMember({"consolidation", "reconsolidation"}));
-    return std::function<nlohmann::json()>([section] { return nlohmann::json{{"section", *section}}; });
+    return std::function<nlohmann::json()>([section] {
+      return nlohmann::json{{"section", *section}};
+    });
   };
   spec.protocol = consolidate;
   return stage_main(argc, argv, spec);

@@ -28,8 +28,8 @@ void cyclic(StageRun& run) {
   LoadingLoop loop(run, "cyclic", reference);
   loop.check_quasi_static(rate, "cyclic.strain_rate");
 
-  int direction = +1;          // first loading towards positive gamma
-  int64_t completed = 0;       // full cycles: +amp, -amp, back to loading positive
+  int direction = +1;     // first loading towards positive gamma
+  int64_t completed = 0;  // full cycles: +amp, -amp, back to loading positive
   bool unloading_to_zero = false;
   int64_t liquefaction_cycle = -1;  // first half-cycle with p' < 0.05 p'0
   double gamma_min = 0, gamma_max = 0;
@@ -62,7 +62,10 @@ void cyclic(StageRun& run) {
         direction = -1;
         ++half_cycles;
         strain_limited += strain_limit;
-        reversals.push_back({{"step", s.step}, {"strain", gamma}, {"tau", st.tau}, {"p", st.p},
+        reversals.push_back({{"step", s.step},
+                             {"strain", gamma},
+                             {"tau", st.tau},
+                             {"p", st.p},
                              {"strain_limited", strain_limit}});
         loop.sample();
         set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate}, true);
@@ -70,7 +73,10 @@ void cyclic(StageRun& run) {
         ++half_cycles;
         ++completed;
         strain_limited += strain_limit;
-        reversals.push_back({{"step", s.step}, {"strain", gamma}, {"tau", st.tau}, {"p", st.p},
+        reversals.push_back({{"step", s.step},
+                             {"strain", gamma},
+                             {"tau", st.tau},
+                             {"p", st.p},
                              {"strain_limited", strain_limit}});
         loop.sample();
         direction = +1;
@@ -78,7 +84,8 @@ void cyclic(StageRun& run) {
         set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate}, true);
       }
       char detail[200];
-      std::snprintf(detail, sizeof detail, "cycle %lld/%lld  gamma=%+.3f%%  p'=%.2f kPa  tau=%+.2f kPa",
+      std::snprintf(detail, sizeof detail,
+                    "cycle %lld/%lld  gamma=%+.3f%%  p'=%.2f kPa  tau=%+.2f kPa",
                     static_cast<long long>(completed), static_cast<long long>(cycles), 100 * gamma,
                     st.p / 1e3, st.tau / 1e3);
       loop.progress().update((completed + 0.5 * (half_cycles % 2)) / double(cycles), detail);

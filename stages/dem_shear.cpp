@@ -55,8 +55,11 @@ void shear(StageRun& run) {
   }
   loop.finish();
   run.output_kind = monotonic ? "monotonic" : "sheared";
-  run.extras.controller["residual_strain"] = monotonic ? ctl.value("residual_strain", 0.0) : loop.strain();
-  run.summary = {{"strain_start", start}, {"strain_end", loop.strain()}, {"p_end", loop.last().p},
+  run.extras.controller["residual_strain"] =
+      monotonic ? ctl.value("residual_strain", 0.0) : loop.strain();
+  run.summary = {{"strain_start", start},
+                 {"strain_end", loop.strain()},
+                 {"p_end", loop.last().p},
                  {"tau_end", loop.last().tau}};
 }
 
@@ -71,7 +74,8 @@ int main(int argc, char** argv) {
   spec.add_options = [](CLI::App& app) {
     auto to_strain = std::make_shared<double>(0.0);
     auto monotonic = std::make_shared<std::string>();
-    auto* t = app.add_option("--to-strain", *to_strain, "target gamma_zx as a fraction (-0.03 is -3 %)");
+    auto* t =
+        app.add_option("--to-strain", *to_strain, "target gamma_zx as a fraction (-0.03 is -3 %)");
     auto* m = app.add_option("--monotonic", *monotonic, "monotonic shear direction: + or -")
                   ->check(CLI::IsMember({"+", "-"}));
     t->excludes(m);
@@ -87,10 +91,11 @@ int main(int argc, char** argv) {
     const std::string& kind = run.input->extras.kind;
     const bool monotonic = run.arguments.contains("monotonic");
     if (monotonic && kind != "consolidated" && kind != "reconsolidated")
-      throw std::invalid_argument("--monotonic needs a consolidated or reconsolidated state, got '" +
-                                  kind + "'");
+      throw std::invalid_argument(
+          "--monotonic needs a consolidated or reconsolidated state, got '" + kind + "'");
     if (!monotonic && kind != "cyclic" && kind != "sheared")
-      throw std::invalid_argument("--to-strain continues a cyclic or sheared state, got '" + kind + "'");
+      throw std::invalid_argument("--to-strain continues a cyclic or sheared state, got '" + kind +
+                                  "'");
     if (!monotonic && !std::isfinite(run.arguments["to_strain"].get<double>()))
       throw std::invalid_argument("--to-strain must be a finite fraction");
   };

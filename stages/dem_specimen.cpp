@@ -32,7 +32,8 @@ struct SplitMix64 {
 };
 
 // Grain counts per size class from mass fractions, by largest remainder (deterministic).
-std::vector<size_t> class_counts(size_t n, const std::vector<double>& d, const std::vector<double>& f) {
+std::vector<size_t> class_counts(size_t n, const std::vector<double>& d,
+                                 const std::vector<double>& f) {
   std::vector<double> weight(d.size());
   double total = 0;
   for (size_t k = 0; k < d.size(); ++k) total += weight[k] = f[k] / (d[k] * d[k] * d[k]);
@@ -58,7 +59,8 @@ class PlacementGrid {
     for (int a = 0; a < 3; ++a) n_[a] = std::max(1, static_cast<int>(size_[a] / cell));
     bins_.resize(static_cast<size_t>(n_[0]) * n_[1] * n_[2]);
   }
-  bool free(const Vec3& x, double r, const std::vector<Vec3>& pos, const std::vector<double>& rad) const {
+  bool free(const Vec3& x, double r, const std::vector<Vec3>& pos,
+            const std::vector<double>& rad) const {
     int b[3];
     for (int a = 0; a < 3; ++a) b[a] = bin(x[a], a);
     for (int dz = -2; dz <= 2; ++dz)
@@ -67,8 +69,10 @@ class PlacementGrid {
           int c[3] = {b[0] + dx, b[1] + dy, b[2] + dz};
           bool skip = false;
           for (int a = 0; a < 3; ++a) {
-            if (periodic_[a]) c[a] = ((c[a] % n_[a]) + n_[a]) % n_[a];
-            else if (c[a] < 0 || c[a] >= n_[a]) skip = true;
+            if (periodic_[a])
+              c[a] = ((c[a] % n_[a]) + n_[a]) % n_[a];
+            else if (c[a] < 0 || c[a] >= n_[a])
+              skip = true;
           }
           if (skip) continue;
           for (uint32_t j : bins_[flat(c)]) {
@@ -90,7 +94,9 @@ class PlacementGrid {
   int bin(double v, int a) const {
     return std::clamp(static_cast<int>((v - lo_[a]) / size_[a] * n_[a]), 0, n_[a] - 1);
   }
-  size_t flat(const int* c) const { return (static_cast<size_t>(c[2]) * n_[1] + c[1]) * n_[0] + c[0]; }
+  size_t flat(const int* c) const {
+    return (static_cast<size_t>(c[2]) * n_[1] + c[1]) * n_[0] + c[0];
+  }
   Vec3 lo_, size_;
   std::array<bool, 3> periodic_;
   int n_[3];
@@ -104,8 +110,9 @@ void add_wall(System& s, uint64_t& next_id, double width, double z, double radiu
   const double a = width / per_side;
   for (int j = 0; j < per_side; ++j)
     for (int i = 0; i < per_side; ++i)
-      w.pebbles.push_back(static_cast<uint32_t>(
-          s.particles.add(next_id++, Kind::wall, radius, s.material.density, Vec3((i + 0.5) * a, (j + 0.5) * a, z))));
+      w.pebbles.push_back(
+          static_cast<uint32_t>(s.particles.add(next_id++, Kind::wall, radius, s.material.density,
+                                                Vec3((i + 0.5) * a, (j + 0.5) * a, z))));
   s.walls.list.push_back(std::move(w));
 }
 
@@ -123,7 +130,8 @@ void generate(StageRun& run) {
 
   const std::vector<size_t> counts = class_counts(n, d, f);
   double solid = 0;
-  for (size_t k = 0; k < d.size(); ++k) solid += counts[k] * std::numbers::pi * std::pow(d[k], 3) / 6;
+  for (size_t k = 0; k < d.size(); ++k)
+    solid += counts[k] * std::numbers::pi * std::pow(d[k], 3) / 6;
   // A gas at solid fraction 0.3: random sequential placement still succeeds quickly.
   const double gas_fraction = 0.3;
   const double width = std::cbrt(solid / gas_fraction / aspect);
@@ -143,8 +151,7 @@ void generate(StageRun& run) {
   for (size_t k = d.size(); k-- > 0;)
     for (size_t i = 0; i < counts[k]; ++i) radii.push_back(0.5 * d[k]);
   const double r_max = radii.front();
-  PlacementGrid grid(Vec3(0, 0, z_lo), Vec3(width, width, z_hi), 2 * r_max,
-                     {true, true, !walls});
+  PlacementGrid grid(Vec3(0, 0, z_lo), Vec3(width, width, z_hi), 2 * r_max, {true, true, !walls});
   std::vector<Vec3> placed;
   std::vector<double> placed_r;
   for (size_t g = 0; g < radii.size(); ++g) {
@@ -160,7 +167,8 @@ void generate(StageRun& run) {
       placed_r.push_back(r);
       ok = true;
     }
-    if (!ok) throw std::runtime_error("could not place grain " + std::to_string(g) + " without overlap");
+    if (!ok)
+      throw std::runtime_error("could not place grain " + std::to_string(g) + " without overlap");
   }
   uint64_t next_id = 0;
   for (size_t g = 0; g < placed.size(); ++g)
@@ -195,11 +203,13 @@ void generate(StageRun& run) {
       // The gas's collisional pressure is of order p_cap at this rate by construction; a mean
       // stress far above it means a frictional skeleton has jammed.
       if (st.p > 20 * p_cap)
-        throw std::runtime_error("the packing jammed at e = " + std::to_string(e) + " above the target " +
-                                 std::to_string(e_target) + " (p' = " + std::to_string(st.p) +
-                                 " Pa > 20 x specimen.generation_pressure): lower specimen.generation_mu");
+        throw std::runtime_error(
+            "the packing jammed at e = " + std::to_string(e) + " above the target " +
+            std::to_string(e_target) + " (p' = " + std::to_string(st.p) +
+            " Pa > 20 x specimen.generation_pressure): lower specimen.generation_mu");
       char detail[128];
-      std::snprintf(detail, sizeof detail, "compressing: e=%.4f (target %.4f)  p'=%.2f kPa", e, e_target, st.p / 1e3);
+      std::snprintf(detail, sizeof detail, "compressing: e=%.4f (target %.4f)  p'=%.2f kPa", e,
+                    e_target, st.p / 1e3);
       loop.progress().update(0.8 * (e_start - e) / (e_start - e_target), detail);
     }
     loop.advance();
@@ -216,9 +226,13 @@ void generate(StageRun& run) {
   const Measurements& m = loop.last();
   run.output_kind = "specimen";
   run.extras.controller["strain_reference_m"] = shear_displacement(s);
-  run.summary = {{"grains", n}, {"class_counts", counts}, {"width_m", s.cell.lengths.x()},
+  run.summary = {{"grains", n},
+                 {"class_counts", counts},
+                 {"width_m", s.cell.lengths.x()},
                  {"height_m", walls ? s.walls.gap() : s.cell.lengths.z()},
-                 {"void_ratio", m.void_ratio}, {"p", m.p}, {"coordination", m.coordination},
+                 {"void_ratio", m.void_ratio},
+                 {"p", m.p},
+                 {"coordination", m.coordination},
                  {"pebbles_per_wall", walls ? s.walls.bottom().pebbles.size() : 0}};
 }
 
@@ -227,7 +241,8 @@ void import_csv(StageRun& run) {
   run.system = read_packing_csv(path, material_from(run.config));
   System& s = run.system;
   s.numerics.mass_scale = number_at(run.config, "numerics.density_scaling");
-  s.numerics.skin = number_at(run.config, "numerics.skin_fraction") * mean_grain_diameter(s.particles);
+  s.numerics.skin =
+      number_at(run.config, "numerics.skin_fraction") * mean_grain_diameter(s.particles);
   s.numerics.dt = number_at(run.config, "numerics.dt_factor") * critical_time_step(s);
   s.initialize();
   LoadingLoop loop(run, "import", 0.0);
@@ -242,8 +257,10 @@ void import_csv(StageRun& run) {
   run.system.initialize();
   run.output_kind = "specimen";
   run.extras.controller["strain_reference_m"] = 0.0;
-  run.summary = {{"grains", run.system.particles.size()}, {"void_ratio", loop.last().void_ratio},
-                 {"p", loop.last().p}, {"source", path}};
+  run.summary = {{"grains", run.system.particles.size()},
+                 {"void_ratio", loop.last().void_ratio},
+                 {"p", loop.last().p},
+                 {"source", path}};
 }
 
 }  // namespace
@@ -262,8 +279,10 @@ int main(int argc, char** argv) {
     });
   };
   spec.protocol = [](StageRun& run) {
-    if (run.arguments.contains("from_csv")) import_csv(run);
-    else generate(run);
+    if (run.arguments.contains("from_csv"))
+      import_csv(run);
+    else
+      generate(run);
   };
   return stage_main(argc, argv, spec);
 }

@@ -35,8 +35,8 @@ Measurements measure(const System& s) {
     const uint32_t i = pl.p1[c], j = pl.p2[c];
     const Vec3 branch = p.x[j] + s.cell.image_shift(pl.image[c]) - p.x[i];
     const double overlap = p.radius[i] + p.radius[j] - branch.norm();
-    out.max_overlap_ratio = std::max(out.max_overlap_ratio,
-                                     overlap / std::min(p.radius[i], p.radius[j]));
+    out.max_overlap_ratio =
+        std::max(out.max_overlap_ratio, overlap / std::min(p.radius[i], p.radius[j]));
     const double fn = pl.normal_spring[c];
     out.strain_energy += 0.5 * fn * fn / mat.kn;
     if (mat.ks > 0) out.strain_energy += 0.5 * h.shear_force.squaredNorm() / mat.ks;
@@ -54,7 +54,8 @@ Measurements measure(const System& s) {
         sliding += h.slip;
         rolling += h.rolling_slip;
         sliding_tol += h.shear_force.norm() >= (1 - tol) * mat.mu * fn;
-        rolling_tol += mat.has_rolling() && h.rolling_moment.norm() >= (1 - tol) * mat.mu_r * rbar * fn;
+        rolling_tol +=
+            mat.has_rolling() && h.rolling_moment.norm() >= (1 - tol) * mat.mu_r * rbar * fn;
       }
     } else {
       const uint32_t g = gi ? i : j;

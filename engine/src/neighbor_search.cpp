@@ -13,7 +13,9 @@ namespace dem {
 
 namespace {
 
-int floor_div(int a, int n) { return (a >= 0) ? a / n : -((-a + n - 1) / n); }
+int floor_div(int a, int n) {
+  return (a >= 0) ? a / n : -((-a + n - 1) / n);
+}
 
 bool image_positive(const Image& k) {
   if (k.x() != 0) return k.x() > 0;
@@ -80,8 +82,8 @@ BinGrid make_grid(const std::vector<Vec3>& x, const Cell& cell, double cutoff) {
 }
 
 void search_from(uint32_t a, const BinGrid& g, const std::vector<Vec3>& x,
-                 const std::vector<double>& radius, const std::vector<Kind>& kind,
-                 const Cell& cell, double skin, std::vector<PairCandidate>& out) {
+                 const std::vector<double>& radius, const std::vector<Kind>& kind, const Cell& cell,
+                 double skin, std::vector<PairCandidate>& out) {
   const Vec3& xa = x[a];
   const int home[3] = {g.bin_of(xa[0], 0), g.bin_of(xa[1], 1), g.bin_of(xa[2], 2)};
   const bool le = cell.lees_edwards;

@@ -10,7 +10,9 @@ double sphere_mass(double radius, double density) {
   return density * 4.0 / 3.0 * std::numbers::pi * radius * radius * radius;
 }
 
-double sphere_inertia(double radius, double mass) { return 0.4 * mass * radius * radius; }
+double sphere_inertia(double radius, double mass) {
+  return 0.4 * mass * radius * radius;
+}
 
 size_t Particles::add(uint64_t stable_id, Kind k, double r, double density, const Vec3& position,
                       const Vec3& velocity, const Vec3& spin) {

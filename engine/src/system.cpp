@@ -15,9 +15,13 @@ namespace dem {
 
 namespace {
 
-[[noreturn]] void fail(const std::string& what) { throw std::invalid_argument(what); }
+[[noreturn]] void fail(const std::string& what) {
+  throw std::invalid_argument(what);
+}
 
-bool finite(const Vec3& v) { return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z()); }
+bool finite(const Vec3& v) {
+  return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
+}
 
 // Below this many items a parallel loop costs more in thread wake-ups than it saves.
 constexpr long parallel_threshold = 2048;
@@ -42,8 +46,8 @@ void System::validate_scene() const {
     fail("numerics.density_scaling = " + std::to_string(numerics.mass_scale) + " must be > 0");
   for (int a = 0; a < 3; ++a)
     if (!(cell.lengths[a] > 0.0) || !std::isfinite(cell.lengths[a]))
-      fail("cell length along axis " + std::to_string(a) + " = " +
-           std::to_string(cell.lengths[a]) + " m must be > 0");
+      fail("cell length along axis " + std::to_string(a) + " = " + std::to_string(cell.lengths[a]) +
+           " m must be > 0");
   if (cell.lees_edwards && !(cell.periodic[0] && cell.periodic[2]))
     fail("Lees-Edwards shear needs periodic x and z");
   if (walls.present() && cell.periodic[2]) fail("walls bound z, so z must not be periodic");
@@ -204,7 +208,8 @@ std::vector<StoredContact> System::stored_contacts() const {
   std::vector<StoredContact> out;
   for (size_t c = 0; c < pairs.size(); ++c)
     if (pairs.history[c].active)
-      out.push_back({key_of(particles, pairs.p1[c], pairs.p2[c], pairs.image[c]), pairs.history[c]});
+      out.push_back(
+          {key_of(particles, pairs.p1[c], pairs.p2[c], pairs.image[c]), pairs.history[c]});
   std::sort(out.begin(), out.end(),
             [](const StoredContact& a, const StoredContact& b) { return a.key < b.key; });
   return out;
@@ -216,8 +221,8 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
     for (const StoredContact& s : *histories) known.emplace(s.key, s.history);
 
   std::vector<PairCandidate> found;
-  find_pairs(reference_positions, particles.radius, particles.kind, reference_cell,
-             numerics.skin, found);
+  find_pairs(reference_positions, particles.radius, particles.kind, reference_cell, numerics.skin,
+             found);
   PairList& pl = pairs;
   const size_t m = found.size();
   pl.p1.resize(m);
@@ -273,7 +278,8 @@ bool System::needs_rebuild() const {
   const long n = static_cast<long>(p.size());
   const bool parallel_worth_it = n > parallel_threshold;
 #pragma omp parallel for reduction(max : max2) schedule(static) if (parallel_worth_it)
-  for (long i = 0; i < n; ++i) max2 = std::max(max2, (p.x[i] - reference_positions[i]).squaredNorm());
+  for (long i = 0; i < n; ++i)
+    max2 = std::max(max2, (p.x[i] - reference_positions[i]).squaredNorm());
   double drift = std::abs(cell.shear_offset - reference_cell.shear_offset);
   for (int a = 0; a < 3; ++a) drift += std::abs(cell.lengths[a] - reference_cell.lengths[a]);
   return 2.0 * std::sqrt(max2) + drift > numerics.skin;
@@ -344,8 +350,8 @@ void System::set_wall_kinematics() {
   for (const Wall& wall : walls.list) {
     for (uint32_t i : wall.pebbles) {
       // Pebbles follow the lateral strain of the periodic cell, as their images do.
-      p.v[i] = wall.velocity + Vec3(cell.strain_rate.x() * p.x[i].x(),
-                                    cell.strain_rate.y() * p.x[i].y(), 0.0);
+      p.v[i] = wall.velocity +
+               Vec3(cell.strain_rate.x() * p.x[i].x(), cell.strain_rate.y() * p.x[i].y(), 0.0);
       p.w[i].setZero();
     }
   }

@@ -2,8 +2,14 @@
 
 namespace dem::pipeline {
 
-std::string engine_version() { return DEM_GIT_DESCRIBE; }
-std::string compiler() { return DEM_COMPILER; }
-std::string build_flags() { return DEM_BUILD_FLAGS; }
+std::string engine_version() {
+  return DEM_GIT_DESCRIBE;
+}
+std::string compiler() {
+  return DEM_COMPILER;
+}
+std::string build_flags() {
+  return DEM_BUILD_FLAGS;
+}
 
 }  // namespace dem::pipeline

@@ -23,7 +23,9 @@ LoadingLoop::LoadingLoop(StageRun& run, std::string series_name, double strain_r
       density_(run.system.material.density * run.system.numerics.mass_scale),
       max_inertial_(number_at(run.config, "numerics.max_inertial_number")) {}
 
-double LoadingLoop::strain() const { return dem::shear_strain(run_.system, strain_reference_); }
+double LoadingLoop::strain() const {
+  return dem::shear_strain(run_.system, strain_reference_);
+}
 
 double LoadingLoop::inertial_number(double p) const {
   return dem::inertial_number(dem::current_rates(run_.system).shear, mean_diameter_, density_, p);

@@ -3,12 +3,35 @@
 namespace dem::pipeline {
 
 const std::vector<std::string>& series_columns() {
-  static const std::vector<std::string> columns = {
-      "step", "time", "strain_zx", "sxx", "syy", "szz", "sxy", "sxz", "syz", "p", "tau",
-      "sigma_zz", "wall_sigma_zz", "wall_tau", "void_ratio", "coordination",
-      "coordination_walls", "mechanical_coordination", "P_s", "P_r", "P_s_tol", "P_r_tol",
-      "kinetic_energy", "strain_energy", "inertial_number", "shear_rate", "max_overlap_ratio",
-      "unbalanced_ratio", "contacts"};
+  static const std::vector<std::string> columns = {"step",
+                                                   "time",
+                                                   "strain_zx",
+                                                   "sxx",
+                                                   "syy",
+                                                   "szz",
+                                                   "sxy",
+                                                   "sxz",
+                                                   "syz",
+                                                   "p",
+                                                   "tau",
+                                                   "sigma_zz",
+                                                   "wall_sigma_zz",
+                                                   "wall_tau",
+                                                   "void_ratio",
+                                                   "coordination",
+                                                   "coordination_walls",
+                                                   "mechanical_coordination",
+                                                   "P_s",
+                                                   "P_r",
+                                                   "P_s_tol",
+                                                   "P_r_tol",
+                                                   "kinetic_energy",
+                                                   "strain_energy",
+                                                   "inertial_number",
+                                                   "shear_rate",
+                                                   "max_overlap_ratio",
+                                                   "unbalanced_ratio",
+                                                   "contacts"};
   return columns;
 }
 
@@ -20,14 +43,35 @@ SeriesRecorder::SeriesRecorder(std::string stage_name) {
 const dem::Measurements& SeriesRecorder::record(const dem::System& s, const SampleContext& c) {
   last_ = dem::measure(s);
   const dem::Measurements& m = last_;
-  series_.rows.push_back({static_cast<double>(s.step), s.time, c.strain_zx, m.stress(0, 0),
-                          m.stress(1, 1), m.stress(2, 2), m.stress(0, 1), m.stress(0, 2),
-                          m.stress(1, 2), m.p, m.tau, m.stress(2, 2), m.wall_sigma_zz, m.wall_tau,
-                          m.void_ratio, m.coordination, m.coordination_with_walls,
-                          m.mechanical_coordination, m.sliding_fraction, m.rolling_fraction,
-                          m.sliding_fraction_tol, m.rolling_fraction_tol, m.kinetic_energy,
-                          m.strain_energy, c.inertial_number, c.shear_rate, m.max_overlap_ratio,
-                          m.mean_unbalanced_ratio, static_cast<double>(m.grain_contacts)});
+  series_.rows.push_back({static_cast<double>(s.step),
+                          s.time,
+                          c.strain_zx,
+                          m.stress(0, 0),
+                          m.stress(1, 1),
+                          m.stress(2, 2),
+                          m.stress(0, 1),
+                          m.stress(0, 2),
+                          m.stress(1, 2),
+                          m.p,
+                          m.tau,
+                          m.stress(2, 2),
+                          m.wall_sigma_zz,
+                          m.wall_tau,
+                          m.void_ratio,
+                          m.coordination,
+                          m.coordination_with_walls,
+                          m.mechanical_coordination,
+                          m.sliding_fraction,
+                          m.rolling_fraction,
+                          m.sliding_fraction_tol,
+                          m.rolling_fraction_tol,
+                          m.kinetic_energy,
+                          m.strain_energy,
+                          c.inertial_number,
+                          c.shear_rate,
+                          m.max_overlap_ratio,
+                          m.mean_unbalanced_ratio,
+                          static_cast<double>(m.grain_contacts)});
   return last_;
 }
 

@@ -41,8 +41,8 @@ void apply_numerics(StageRun& run) {
   const nlohmann::json& config = run.config;
   s.material = material_from(config);
   s.numerics.mass_scale = number_at(config, "numerics.density_scaling");
-  s.numerics.skin = number_at(config, "numerics.skin_fraction") *
-                    dem::mean_grain_diameter(s.particles);
+  s.numerics.skin =
+      number_at(config, "numerics.skin_fraction") * dem::mean_grain_diameter(s.particles);
   const double critical = dem::critical_time_step(s);
   const double factor = number_at(config, "numerics.dt_factor");
   if (factor > 1.0 && !flag_at(config, "numerics.force_dt")) {
@@ -53,8 +53,7 @@ void apply_numerics(StageRun& run) {
                   factor, factor * critical, critical);
     throw std::invalid_argument(buf);
   }
-  const nlohmann::json basis = {{"dt_factor", factor},
-                                {"density_scaling", s.numerics.mass_scale}};
+  const nlohmann::json basis = {{"dt_factor", factor}, {"density_scaling", s.numerics.mass_scale}};
   const bool same_basis = run.input && s.numerics.dt > 0 &&
                           run.input->extras.controller.value("dt_basis", nlohmann::json()) == basis;
   if (!same_basis) s.numerics.dt = factor * critical;
@@ -67,8 +66,13 @@ nlohmann::json model_identity(const dem::Material& m) {
            {"linear normal spring", m.beta_n > 0 ? "normal dashpot" : "no normal dashpot",
             "Coulomb shear spring", m.beta_s > 0 ? "shear dashpot" : "no shear dashpot",
             m.has_rolling() ? "rolling spring with slider" : "no rolling resistance"}},
-          {"density", m.density}, {"kn", m.kn}, {"ks", m.ks}, {"mu", m.mu}, {"mu_r", m.mu_r},
-          {"beta_n", m.beta_n}, {"beta_s", m.beta_s},
+          {"density", m.density},
+          {"kn", m.kn},
+          {"ks", m.ks},
+          {"mu", m.mu},
+          {"mu_r", m.mu_r},
+          {"beta_n", m.beta_n},
+          {"beta_s", m.beta_s},
           {"dashpot_mode", static_cast<int>(m.dashpot_mode)}};
 }
 
@@ -100,10 +104,10 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
   std::string config_path, in_path, out_path, events_path;
   std::vector<std::string> overrides;
   app.add_option("--config", config_path, "experiment configuration (JSON)")->required();
-  if (spec.needs_input)
-    app.add_option("--in", in_path, "input checkpoint (HDF5)")->required();
+  if (spec.needs_input) app.add_option("--in", in_path, "input checkpoint (HDF5)")->required();
   app.add_option("--out", out_path, "output checkpoint (HDF5), written atomically")->required();
-  app.add_option("--set", overrides, "override a configuration value: dotted.key=JSON (repeatable)");
+  app.add_option("--set", overrides,
+                 "override a configuration value: dotted.key=JSON (repeatable)");
   app.add_option("--events", events_path,
                  "append-only provenance log (default: events.jsonl beside --out)");
   std::function<nlohmann::json()> stage_arguments = [] { return nlohmann::json::object(); };
@@ -157,8 +161,8 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
       if (!ok) {
         std::string list;
         for (const auto& k : spec.accepted_kinds) list += (list.empty() ? "" : ", ") + k;
-        throw std::invalid_argument(in_path + " holds a '" + kind + "' state; " +
-                                    spec.executable + " needs one of: " + list);
+        throw std::invalid_argument(in_path + " holds a '" + kind + "' state; " + spec.executable +
+                                    " needs one of: " + list);
       }
       event["input_state_hash"] = run.input->state_hash;
       run.system = run.input->system;
@@ -175,7 +179,8 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
     event["steps"] = run.steps_run;
     event["summary"] = run.summary;
     event["end_utc"] = utc_now();
-    event["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+    event["wall_s"] =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
     event["status"] = "ok";
     run.extras.events.push_back(event);
     write_checkpoint(out_path, run.system, run.extras);
@@ -191,12 +196,14 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
     event["status"] = "failed";
     event["error"] = message;
     event["end_utc"] = utc_now();
-    event["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+    event["wall_s"] =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
     try {
-      append_line(events_path, event.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+      append_line(events_path,
+                  event.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
     } catch (const std::exception& log_error) {
-      std::fprintf(stderr, "%s: error: could not record the failure: %s\n",
-                   spec.executable.c_str(), one_line(log_error.what()).c_str());
+      std::fprintf(stderr, "%s: error: could not record the failure: %s\n", spec.executable.c_str(),
+                   one_line(log_error.what()).c_str());
     }
     return 1;
   }

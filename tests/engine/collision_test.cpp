@@ -13,15 +13,17 @@ namespace {
 
 struct ImpactResult {
   double restitution;
-  double duration;  // s
+  double duration;     // s
   double max_overlap;  // m
 };
 
-ImpactResult impact(const Material& m, double r1, double r2, double v_rel, double steps_per_contact) {
+ImpactResult impact(const Material& m, double r1, double r2, double v_rel,
+                    double steps_per_contact) {
   System s = test::open_scene(m);
   const double gap = 1e-7;
   s.particles.add(0, Kind::grain, r1, m.density, Vec3(0, 0, 0), Vec3(0.5 * v_rel, 0, 0));
-  s.particles.add(1, Kind::grain, r2, m.density, Vec3(r1 + r2 + gap, 0, 0), Vec3(-0.5 * v_rel, 0, 0));
+  s.particles.add(1, Kind::grain, r2, m.density, Vec3(r1 + r2 + gap, 0, 0),
+                  Vec3(-0.5 * v_rel, 0, 0));
   const double m1 = s.particles.mass[0], m2 = s.particles.mass[1];
   const double mc = m1 * m2 / (m1 + m2);
   const double tc = std::numbers::pi / std::sqrt(m.kn / mc);

@@ -10,8 +10,8 @@ namespace dem {
 namespace {
 
 struct EnergyTrace {
-  double worst_gain = 0.0;   // max (E - E0)/E0
-  double worst_change = 0.0; // max |E - E0|/E0
+  double worst_gain = 0.0;    // max (E - E0)/E0
+  double worst_change = 0.0;  // max |E - E0|/E0
   size_t contacts_seen = 0;
 };
 
@@ -71,7 +71,8 @@ Vec3 linear_momentum(const System& s) {
 Vec3 angular_momentum(const System& s) {
   Vec3 l = Vec3::Zero();
   const Particles& p = s.particles;
-  for (size_t i = 0; i < p.size(); ++i) l += p.x[i].cross(p.mass[i] * p.v[i]) + p.inertia[i] * p.w[i];
+  for (size_t i = 0; i < p.size(); ++i)
+    l += p.x[i].cross(p.mass[i] * p.v[i]) + p.inertia[i] * p.w[i];
   return l;
 }
 
@@ -117,7 +118,8 @@ TEST(Momentum, PeriodicBoxConservesLinearMomentum) {
   s.initialize();
   const Vec3 p0 = linear_momentum(s);
   double scale = 0;
-  for (size_t i = 0; i < s.particles.size(); ++i) scale += s.particles.mass[i] * s.particles.v[i].norm();
+  for (size_t i = 0; i < s.particles.size(); ++i)
+    scale += s.particles.mass[i] * s.particles.v[i].norm();
   s.run(20000);
   EXPECT_GT(s.rebuild_count, 1u);
   EXPECT_LT((linear_momentum(s) - p0).norm(), 1e-12 * scale);

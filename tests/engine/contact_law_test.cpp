@@ -41,8 +41,8 @@ struct HeldContact {
     const Vec3 x1 = Vec3::Zero(), v1 = Vec3::Zero();
     ContactKinematics k;
     double l1, l2;
-    ASSERT_TRUE(contact_kinematics({x1, v1, w1, radius, inv_mass1}, {x2, v2, w2, radius, 1.0 / mass},
-                                   dt, k, l1, l2));
+    ASSERT_TRUE(contact_kinematics({x1, v1, w1, radius, inv_mass1},
+                                   {x2, v2, w2, radius, 1.0 / mass}, dt, k, l1, l2));
     last = law.evaluate(k, history);
     contact_moments(k.normal, l1, l2, last.force, last.rolling_moment, m1, m2);
     if (translation_free) {
@@ -81,19 +81,32 @@ Material stiff_friction(Material m = {}) {
 }
 
 TEST(TangentialOscillation, RotationLockedHasOmegaSqrtKsOverM) {
-  const Material m = stiff_friction([] { Material x; x.mu_r = 0; return x; }());
+  const Material m = stiff_friction([] {
+    Material x;
+    x.mu_r = 0;
+    return x;
+  }());
   HeldContact c(m, 1e-10);
   const auto law = make_law<UndampedNoRollingLaw>(m);
   const double omega = std::sqrt(m.ks / c.mass);
   const double dt = 2 * pi / omega / 400;
   c.v2.x() = 1e-4;
-  const double period = measured_period([&] { c.step(law, dt); return c.v2.x(); }, dt, 4000);
+  const double period = measured_period(
+      [&] {
+        c.step(law, dt);
+        return c.v2.x();
+      },
+      dt, 4000);
   // Leap-frog shifts the frequency by O((omega dt)^2) ~ 2.5e-4.
   EXPECT_NEAR(period, 2 * pi / omega, 1e-3 * 2 * pi / omega);
 }
 
 TEST(TangentialOscillation, RotationFreeWithoutRollingCouplesLever) {
-  const Material m = stiff_friction([] { Material x; x.mu_r = 0; return x; }());
+  const Material m = stiff_friction([] {
+    Material x;
+    x.mu_r = 0;
+    return x;
+  }());
   HeldContact c(m, 1e-10);
   c.rotation_free = true;
   const auto law = make_law<UndampedNoRollingLaw>(m);
@@ -102,8 +115,12 @@ TEST(TangentialOscillation, RotationFreeWithoutRollingCouplesLever) {
   const double dt = 2 * pi / omega / 400;
   c.v2.x() = 1e-4;
   // The contact-point slip oscillates; v itself carries a drift (free rolling).
-  const double period =
-      measured_period([&] { c.step(law, dt); return c.history.shear_force.x(); }, dt, 4000);
+  const double period = measured_period(
+      [&] {
+        c.step(law, dt);
+        return c.history.shear_force.x();
+      },
+      dt, 4000);
   EXPECT_NEAR(period, 2 * pi / omega, 1e-3 * 2 * pi / omega);
 }
 
@@ -134,7 +151,12 @@ TEST(TangentialOscillation, RotationFreeWithRollingSpringSolvesQuartic) {
   c.history.normal = Vec3(0, 0, 1);
   c.history.shear_force = Vec3(m.ks * (c.v2.x() - lever * c.w2.y()) * dt, 0, 0);
   c.history.rolling_moment = Vec3(0, kr * c.w2.y() * dt, 0);
-  double period = measured_period([&] { c.step(law, dt); return c.v2.x(); }, dt, 40000);
+  double period = measured_period(
+      [&] {
+        c.step(law, dt);
+        return c.v2.x();
+      },
+      dt, 40000);
   EXPECT_NEAR(period, 2 * pi / w_slow, 1e-3 * 2 * pi / w_slow);
 }
 
@@ -217,7 +239,12 @@ TEST(RollingSpring, CounterRotatingPairHasBendingPeriod) {
   const double dt = period_theory / 500;
   c.w1.x() = 1.0;
   c.w2.x() = -1.0;
-  const double period = measured_period([&] { c.step(law, dt); return c.w2.x(); }, dt, 10000);
+  const double period = measured_period(
+      [&] {
+        c.step(law, dt);
+        return c.w2.x();
+      },
+      dt, 10000);
   EXPECT_NEAR(period, period_theory, 2e-3 * period_theory);
   EXPECT_NEAR(period_theory, 3.94e-6, 0.01e-6);  // the value in physics.md for d = 0.18 mm
   // Pure bending: the shear spring saw no slip at the contact point.

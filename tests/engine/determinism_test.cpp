@@ -47,9 +47,11 @@ TEST(Determinism, OneAndTwoThreadsGiveIdenticalBits) {
   for (size_t c = 0; c < a.size(); ++c) {
     ASSERT_TRUE(a[c].key == b[c].key);
     ASSERT_EQ(std::memcmp(a[c].history.shear_force.data(), b[c].history.shear_force.data(),
-                          3 * sizeof(double)), 0);
+                          3 * sizeof(double)),
+              0);
     ASSERT_EQ(std::memcmp(a[c].history.rolling_moment.data(), b[c].history.rolling_moment.data(),
-                          3 * sizeof(double)), 0);
+                          3 * sizeof(double)),
+              0);
   }
 }
 

@@ -38,7 +38,8 @@ System random_positions(size_t n, Vec3 box, uint64_t seed) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const double radii[3] = {7e-5, 9e-5, 1.15e-4};
   for (size_t i = 0; i < n; ++i)
-    s.particles.add(i, Kind::grain, radii[i % 3], 2656, Vec3(u(rng) * box.x(), u(rng) * box.y(), u(rng) * box.z()));
+    s.particles.add(i, Kind::grain, radii[i % 3], 2656,
+                    Vec3(u(rng) * box.x(), u(rng) * box.y(), u(rng) * box.z()));
   return s;
 }
 

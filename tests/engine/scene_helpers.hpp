@@ -29,7 +29,8 @@ inline Material undamped(Material m = {}) {
 // Random grains in a periodic box without overlaps (rejection sampling), radii drawn from the
 // three given values, random velocities of magnitude up to vmax.
 inline System random_periodic_gas(size_t n, double box, uint64_t seed, double vmax,
-                                  const Material& m, std::array<double, 3> radii = {7e-5, 9e-5, 1.15e-4}) {
+                                  const Material& m,
+                                  std::array<double, 3> radii = {7e-5, 9e-5, 1.15e-4}) {
   System s;
   s.material = m;
   s.cell.lengths = Vec3::Constant(box);

@@ -18,8 +18,10 @@ System squeezed_grain(double overlap) {
   s.cell.lengths = Vec3(6e-4, 6e-4, 1e-3);
   const double rp = 9e-5, rg = 1e-4;
   const Vec3 centre(3e-4, 3e-4, 5e-4);
-  const size_t bottom = s.particles.add(0, Kind::wall, rp, m.density, centre - Vec3(0, 0, rp + rg - overlap));
-  const size_t top = s.particles.add(1, Kind::wall, rp, m.density, centre + Vec3(0, 0, rp + rg - overlap));
+  const size_t bottom =
+      s.particles.add(0, Kind::wall, rp, m.density, centre - Vec3(0, 0, rp + rg - overlap));
+  const size_t top =
+      s.particles.add(1, Kind::wall, rp, m.density, centre + Vec3(0, 0, rp + rg - overlap));
   s.particles.add(2, Kind::grain, rg, m.density, centre);
   Wall wb, wt;
   wb.pebbles = {static_cast<uint32_t>(bottom)};
@@ -47,7 +49,8 @@ TEST(Walls, WallStressEqualsLoveStressForAGrainInEquilibrium) {
   const double rg = 1e-4;
   EXPECT_NEAR(meas.stress(2, 2), expected * (rg - overlap / 2) / (rg - overlap), 1e-9 * expected);
   EXPECT_EQ(meas.wall_contacts, 2u);
-  EXPECT_NEAR(s.particles.force[s.particles.index_of(2)].norm(), 0.0, 1e-12 * s.material.kn * overlap);
+  EXPECT_NEAR(s.particles.force[s.particles.index_of(2)].norm(), 0.0,
+              1e-12 * s.material.kn * overlap);
 }
 
 TEST(Walls, ShearingWallsDragTheGrainAndReportTau) {
@@ -59,7 +62,8 @@ TEST(Walls, ShearingWallsDragTheGrainAndReportTau) {
   EXPECT_GT(meas.wall_tau, 0.0);  // the material resists positive shear
   EXPECT_NEAR(s.walls.top().displacement.x(), 200 * 1e-8 * 1e-3, 1e-18);
   // Pebbles move with their wall.
-  EXPECT_NEAR(s.particles.x[s.particles.index_of(1)].x() - 3e-4, s.walls.top().displacement.x(), 1e-15);
+  EXPECT_NEAR(s.particles.x[s.particles.index_of(1)].x() - 3e-4, s.walls.top().displacement.x(),
+              1e-15);
 }
 
 TEST(Walls, PebblesFollowLateralStrainOfTheCell) {

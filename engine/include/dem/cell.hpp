@@ -17,8 +17,8 @@ struct Cell {
 
   // Displacement of image k: H k.
   Vec3 image_shift(const Image& k) const {
-    return {k.x() * lengths.x() + (lees_edwards ? k.z() * shear_offset : 0.0),
-            k.y() * lengths.y(), k.z() * lengths.z()};
+    return {k.x() * lengths.x() + (lees_edwards ? k.z() * shear_offset : 0.0), k.y() * lengths.y(),
+            k.z() * lengths.z()};
   }
   // Velocity of image k relative to the original: dH/dt k.
   Vec3 image_velocity(const Image& k) const {

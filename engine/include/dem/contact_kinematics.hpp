@@ -18,7 +18,7 @@ struct BodyView {
 // Returns false when the spheres do not overlap. On success fills `k` and the lever arms
 // l1 = R1 - delta/2, l2 = R2 - delta/2.
 DEM_INLINE bool contact_kinematics(const BodyView& b1, const BodyView& b2, double dt,
-                               ContactKinematics& k, double& l1, double& l2) {
+                                   ContactKinematics& k, double& l1, double& l2) {
   const Vec3 d = b2.x - b1.x;
   const double reach = b1.radius + b2.radius;
   const double dist2 = d.squaredNorm();
@@ -46,7 +46,7 @@ DEM_INLINE bool contact_kinematics(const BodyView& b1, const BodyView& b2, doubl
 // Moments on the two bodies from the total force F on 2 and the model moment M_r on 2:
 // M1 = r1 x (-F) - M_r, M2 = r2 x F + M_r.
 DEM_INLINE void contact_moments(const Vec3& n, double l1, double l2, const Vec3& force,
-                            const Vec3& rolling, Vec3& m1, Vec3& m2) {
+                                const Vec3& rolling, Vec3& m1, Vec3& m2) {
   const Vec3 q = n.cross(force);
   m1 = -l1 * q - rolling;
   m2 = -l2 * q + rolling;

@@ -25,21 +25,21 @@ struct ContactHistory {
 
 // What the kinematics of one step give the law.
 struct ContactKinematics {
-  Vec3 normal;            // n, unit, from 1 to 2
-  double overlap;         // delta > 0 when touching (m)
-  double normal_rate;     // relative normal velocity, > 0 when separating (m/s)
-  Vec3 shear_velocity;    // relative tangential velocity of the contact point (m/s)
-  Vec3 bend_rate;         // relative angular velocity without its twist part (rad/s)
-  double mean_spin;       // (w1 + w2) . n / 2, the spin that twirls the contact frame (rad/s)
-  double effective_mass;  // m_c (kg)
+  Vec3 normal;              // n, unit, from 1 to 2
+  double overlap;           // delta > 0 when touching (m)
+  double normal_rate;       // relative normal velocity, > 0 when separating (m/s)
+  Vec3 shear_velocity;      // relative tangential velocity of the contact point (m/s)
+  Vec3 bend_rate;           // relative angular velocity without its twist part (rad/s)
+  double mean_spin;         // (w1 + w2) . n / 2, the spin that twirls the contact frame (rad/s)
+  double effective_mass;    // m_c (kg)
   double effective_radius;  // R-bar (m)
-  double dt;              // s
+  double dt;                // s
 };
 
 struct ContactResult {
-  Vec3 force;             // total force on 2 (N)
-  Vec3 rolling_moment;    // model moment on 2 (N m)
-  double normal_spring;   // F_n^l (N)
+  Vec3 force;            // total force on 2 (N)
+  Vec3 rolling_moment;   // model moment on 2 (N m)
+  double normal_spring;  // F_n^l (N)
 };
 
 #define DEM_INLINE inline __attribute__((always_inline))
@@ -63,7 +63,8 @@ class FrameTransport {
     sin_twirl_ = 2.0 * t * inv;
   }
   DEM_INLINE Vec3 apply(const Vec3& v) const {
-    Vec3 r = tilt_ ? Vec3(v * cos_tilt_ + axis_.cross(v) + axis_ * (axis_.dot(v) * axis_scale_)) : v;
+    Vec3 r =
+        tilt_ ? Vec3(v * cos_tilt_ + axis_.cross(v) + axis_ * (axis_.dot(v) * axis_scale_)) : v;
     r = r * cos_twirl_ + n_.cross(r) * sin_twirl_ + n_ * (n_.dot(r) * (1.0 - cos_twirl_));
     return r - n_ * n_.dot(r);
   }

@@ -43,9 +43,9 @@ struct PairList {
   std::vector<Image> image;      // particle 2 is seen at x + H image
   std::vector<ContactHistory> history;
   // Results of the last force evaluation, per pair.
-  std::vector<Vec3> force;      // N, total contact force on particle 2 (particle 1 gets -force)
-  std::vector<Vec3> moment1;    // N m, moment on particle 1
-  std::vector<Vec3> moment2;    // N m, moment on particle 2
+  std::vector<Vec3> force;    // N, total contact force on particle 2 (particle 1 gets -force)
+  std::vector<Vec3> moment1;  // N m, moment on particle 1
+  std::vector<Vec3> moment2;  // N m, moment on particle 2
   std::vector<double> normal_spring;  // N, F_n^l (0 when not touching)
   // Per-particle slots for a reduction in a fixed order: the pairs touching particle p are
   // slot[offset[p] .. offset[p+1]); a slot is 2*pair + (0 if p is particle 1 else 1).

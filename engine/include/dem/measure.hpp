@@ -8,25 +8,25 @@ namespace dem {
 struct Measurements {
   // Love-Weber stress over the grains, symmetric part, compression-positive (Pa).
   Mat3 stress = Mat3::Zero();
-  double p = 0.0;         // Pa, mean effective stress (sxx + syy + szz)/3
-  double tau = 0.0;       // Pa, shear stress tau_zx = -stress(x,z): > 0 when resisting +gamma
+  double p = 0.0;              // Pa, mean effective stress (sxx + syy + szz)/3
+  double tau = 0.0;            // Pa, shear stress tau_zx = -stress(x,z): > 0 when resisting +gamma
   double wall_sigma_zz = 0.0;  // Pa, from the wall forces (walls only)
   double wall_tau = 0.0;       // Pa, from the wall forces (walls only)
   double void_ratio = 0.0;
   size_t grains = 0;
-  size_t grain_contacts = 0;   // active grain-grain contacts (F_n^l > 0)
-  size_t wall_contacts = 0;    // active grain-pebble contacts
-  double coordination = 0.0;   // 2 C_gg / N_grains
+  size_t grain_contacts = 0;             // active grain-grain contacts (F_n^l > 0)
+  size_t wall_contacts = 0;              // active grain-pebble contacts
+  double coordination = 0.0;             // 2 C_gg / N_grains
   double coordination_with_walls = 0.0;  // (2 C_gg + C_gw) / N_grains
   double mechanical_coordination = 0.0;  // (2C - N1)/(N - N0 - N1), rattlers removed
-  size_t rattlers = 0;         // grains with fewer than two contacts
-  double sliding_fraction = 0.0;   // P_s: share of grain-grain contacts with slip flag
-  double rolling_fraction = 0.0;   // P_r: share with rolling-slip flag
-  double sliding_fraction_tol = 0.0;  // |F_s| >= (1 - 1e-6) mu F_n^l
-  double rolling_fraction_tol = 0.0;  // |M_r| >= (1 - 1e-6) mu_r R F_n^l
-  double kinetic_energy = 0.0;  // J, translational + rotational at full step (scaled masses)
-  double strain_energy = 0.0;   // J, stored in normal, shear and rolling springs
-  double max_overlap_ratio = 0.0;  // max overlap / smaller radius
+  size_t rattlers = 0;                   // grains with fewer than two contacts
+  double sliding_fraction = 0.0;         // P_s: share of grain-grain contacts with slip flag
+  double rolling_fraction = 0.0;         // P_r: share with rolling-slip flag
+  double sliding_fraction_tol = 0.0;     // |F_s| >= (1 - 1e-6) mu F_n^l
+  double rolling_fraction_tol = 0.0;     // |M_r| >= (1 - 1e-6) mu_r R F_n^l
+  double kinetic_energy = 0.0;         // J, translational + rotational at full step (scaled masses)
+  double strain_energy = 0.0;          // J, stored in normal, shear and rolling springs
+  double max_overlap_ratio = 0.0;      // max overlap / smaller radius
   double mean_unbalanced_ratio = 0.0;  // mean |F_net| over grains / mean contact force
 };
 

@@ -12,9 +12,9 @@
 namespace dem {
 
 struct NumericsSettings {
-  double dt = 0.0;            // s, time step (see critical_time_step)
-  double skin = 0.0;          // m, Verlet skin added to the contact distance
-  double mass_scale = 1.0;    // density scaling factor lambda on every mass and inertia
+  double dt = 0.0;          // s, time step (see critical_time_step)
+  double skin = 0.0;        // m, Verlet skin added to the contact distance
+  double mass_scale = 1.0;  // density scaling factor lambda on every mass and inertia
 };
 
 class System {

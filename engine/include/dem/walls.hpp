@@ -8,12 +8,12 @@
 namespace dem {
 
 struct Wall {
-  std::vector<uint32_t> pebbles;  // indices into Particles
-  double z = 0.0;                 // m, position of the pebble-centre plane (clump reference)
-  double pebble_radius = 0.0;     // m, radius of the pebbles (all equal)
-  Vec3 velocity = Vec3::Zero();   // m/s, rigid-body velocity of the clump (no rotation)
-  Vec3 displacement = Vec3::Zero();  // m, accumulated rigid displacement since creation
-  Vec3 force_on_wall = Vec3::Zero(); // N, total force the grains exert on the wall at step t
+  std::vector<uint32_t> pebbles;      // indices into Particles
+  double z = 0.0;                     // m, position of the pebble-centre plane (clump reference)
+  double pebble_radius = 0.0;         // m, radius of the pebbles (all equal)
+  Vec3 velocity = Vec3::Zero();       // m/s, rigid-body velocity of the clump (no rotation)
+  Vec3 displacement = Vec3::Zero();   // m, accumulated rigid displacement since creation
+  Vec3 force_on_wall = Vec3::Zero();  // N, total force the grains exert on the wall at step t
 
   // Plane that grains touch: the pebble centre plane plus or minus one pebble radius.
   double contact_plane(bool is_top) const { return is_top ? z - pebble_radius : z + pebble_radius; }

@@ -5,7 +5,7 @@
 namespace dem::pipeline {
 
 std::string engine_version();  // git describe --always --dirty at configure time
-std::string compiler();         // compiler id and version
-std::string build_flags();      // build type and optimisation flags
+std::string compiler();        // compiler id and version
+std::string build_flags();     // build type and optimisation flags
 
 }  // namespace dem::pipeline

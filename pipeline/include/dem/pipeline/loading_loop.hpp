@@ -27,8 +27,8 @@ class LoadingLoop {
   // history of step n, exactly what the next stage's first step expects.
   void finish();
 
-  double strain() const;                  // gamma_zx relative to the reference
-  double inertial_number(double p) const;  // for the current boundary shear rate
+  double strain() const;                     // gamma_zx relative to the reference
+  double inertial_number(double p) const;    // for the current boundary shear rate
   double quasi_static_rate(double p) const;  // strain rate that gives max_inertial_number at p
   // Refuses a configured shear rate whose inertial number at the consolidation stress p'0
   // (the current p' if none is recorded) exceeds numerics.max_inertial_number, naming the
@@ -47,7 +47,7 @@ class LoadingLoop {
   uint64_t steps_ = 0;
   double strain_reference_;
   double mean_diameter_;
-  double density_;          // scaled density used in the inertial number
+  double density_;  // scaled density used in the inertial number
   double max_inertial_;
   bool sampled_this_step_ = false;
 };

@@ -14,8 +14,8 @@ namespace dem::pipeline {
 const std::vector<std::string>& series_columns();
 
 struct SampleContext {
-  double strain_zx = 0.0;      // engineering shear strain of the stage's convention
-  double shear_rate = 0.0;     // 1/s, current boundary shear rate
+  double strain_zx = 0.0;   // engineering shear strain of the stage's convention
+  double shear_rate = 0.0;  // 1/s, current boundary shear rate
   double inertial_number = 0.0;
 };
 

@@ -16,14 +16,14 @@ namespace dem::pipeline {
 
 // What a stage's protocol works on.
 struct StageRun {
-  std::string stage;                         // e.g. "cyclic"
-  nlohmann::json config;                     // the fully resolved experiment configuration
-  nlohmann::json arguments;                  // stage-specific arguments, as recorded
-  std::optional<LoadedCheckpoint> input;     // absent for stages that create a state
-  dem::System system;                        // the state to advance (the input's, if any)
-  CheckpointExtras extras;                   // carried forward; the stage adds its series
-  std::string output_kind;                   // set by the protocol
-  uint64_t steps_run = 0;                    // set by the protocol
+  std::string stage;                                  // e.g. "cyclic"
+  nlohmann::json config;                              // the fully resolved experiment configuration
+  nlohmann::json arguments;                           // stage-specific arguments, as recorded
+  std::optional<LoadedCheckpoint> input;              // absent for stages that create a state
+  dem::System system;                                 // the state to advance (the input's, if any)
+  CheckpointExtras extras;                            // carried forward; the stage adds its series
+  std::string output_kind;                            // set by the protocol
+  uint64_t steps_run = 0;                             // set by the protocol
   nlohmann::json summary = nlohmann::json::object();  // stage results for the event
 };
 
