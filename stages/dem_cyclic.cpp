@@ -58,8 +58,9 @@ void cyclic(StageRun& run) {
           set_rates(s, BoundaryRates{}, true);
           done = true;
         }
-      } else if (direction > 0 && (st.tau >= amplitude || strain_limit)) {
-        direction = -1;
+      } else if (direction * st.tau >= amplitude || strain_limit) {
+        // A reversal from negative loading completes a cycle.
+        if (direction < 0) ++completed;
         ++half_cycles;
         strain_limited += strain_limit;
         reversals.push_back({{"step", s.step},
@@ -68,18 +69,7 @@ void cyclic(StageRun& run) {
                              {"p", st.p},
                              {"strain_limited", strain_limit}});
         loop.sample();
-        set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate}, true);
-      } else if (direction < 0 && (st.tau <= -amplitude || strain_limit)) {
-        ++half_cycles;
-        ++completed;
-        strain_limited += strain_limit;
-        reversals.push_back({{"step", s.step},
-                             {"strain", gamma},
-                             {"tau", st.tau},
-                             {"p", st.p},
-                             {"strain_limited", strain_limit}});
-        loop.sample();
-        direction = +1;
+        direction = -direction;
         if (completed >= cycles) unloading_to_zero = true;
         set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate}, true);
       }
