@@ -310,7 +310,7 @@ void add_consolidation_section(Schema& s, const std::string& section, const std:
       .greater_than(0)
       .default_to(1e5);
   s.add(section + ".tolerance", ValueType::number,
-        "relative stress tolerance |p/p_target - 1| that counts as reached (dimensionless)")
+        "relative tolerance |sigma_ii/p_target - 1| that every axis must reach (dimensionless)")
       .greater_than(0)
       .default_to(5e-3);
   s.add(section + ".max_strain_rate", ValueType::number,
