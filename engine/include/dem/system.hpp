@@ -5,6 +5,7 @@
 
 #include "dem/cell.hpp"
 #include "dem/contacts.hpp"
+#include "dem/energy_ledger.hpp"
 #include "dem/material.hpp"
 #include "dem/particles.hpp"
 #include "dem/walls.hpp"
@@ -34,6 +35,8 @@ class System {
   uint64_t rebuild_count = 0;
 
   PairList pairs;
+  // Work and dissipation accumulated since the scene was made (bookkeeping, not dynamics).
+  EnergyLedger energy;
 
   // Checks the scene, derives inverse masses and builds the first neighbour list. Throws
   // std::invalid_argument with a message naming the offending value.
