@@ -12,12 +12,15 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(DEM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
-option(DEM_NATIVE "Tune for the build machine (-march=native)" OFF)
+# The contact kernel runs in vectors as wide as the machine has (AVX-512: 8 pairs at once);
+# the width changes the speed, never a result, so native tuning is the default.
+option(DEM_NATIVE "Tune for the build machine (-march=native)" ON)
 
 # -O3 without -ffast-math: the engine promises bit-reproducible results, and
-# fast-math lets the compiler reassociate sums differently per build.
+# fast-math lets the compiler reassociate sums differently per build. No contraction into
+# fused multiply-adds either, so a native build gives the bits of a generic one.
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
-add_compile_options(-Wall -Wextra)
+add_compile_options(-Wall -Wextra -ffp-contract=off)
 if(DEM_NATIVE)
   add_compile_options(-march=native)
 endif()

@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <unordered_map>
 
+#include "batch_contact_kernel.hpp"
 #include "dem/contact_kinematics.hpp"
 #include "dem/neighbor_search.hpp"
 
@@ -90,6 +91,18 @@ void System::derive_masses() {
   }
 }
 
+void System::set_mass_scale(double lambda) {
+  if (!(lambda > 0.0) || !std::isfinite(lambda))
+    fail("numerics.density_scaling = " + std::to_string(lambda) + " must be > 0");
+  numerics.mass_scale = lambda;
+  derive_masses();
+  const Particles& p = particles;
+  for (size_t c = 0; c < pairs.size(); ++c) {
+    const uint32_t i = pairs.p1[c], j = pairs.p2[c];
+    pairs.constants[c] = pair_constants(p.radius[i], p.inv_mass[i], p.radius[j], p.inv_mass[j]);
+  }
+}
+
 void System::initialize() {
   validate_scene();
   derive_masses();
@@ -118,7 +131,12 @@ void System::wrap_positions() {
       Image e = Image::Zero();
       e[a] = n;
       x -= cell.image_shift(e);
-      p.v[i] -= cell.image_velocity(e);
+      // Seen from the other side the grain moves with the image frame: the kinetic energy
+      // changes by what the boundary does, booked as its work.
+      const Vec3 v_new = p.v[i] - cell.image_velocity(e);
+      if (p.kind[i] == Kind::grain)
+        energy.boundary_work += 0.5 / p.inv_mass[i] * (v_new.squaredNorm() - p.v[i].squaredNorm());
+      p.v[i] = v_new;
       p.wraps[i] += e;
       // Round-off can leave x exactly at L after subtracting; keep [0, L).
       if (x[a] >= L[a]) x[a] -= L[a], p.wraps[i][a] += 1;
@@ -215,6 +233,17 @@ std::vector<StoredContact> System::stored_contacts() const {
   return out;
 }
 
+namespace {
+
+// Fixed by the particle count alone, so that the summation order never depends on the threads;
+// blocks of about a thousand particles keep the crossing pairs near a tenth of all pairs.
+size_t block_count(size_t particles) {
+  const size_t even = (particles / 1000) & ~size_t{1};
+  return std::clamp<size_t>(even, 1, 64);
+}
+
+}  // namespace
+
 void System::build_pairs(const std::vector<StoredContact>* histories, bool strict) {
   HistoryMap known;
   if (histories)
@@ -223,31 +252,54 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
   std::vector<PairCandidate> found;
   find_pairs(reference_positions, particles.radius, particles.kind, reference_cell, numerics.skin,
              found);
-  PairList& pl = pairs;
+  const Particles& p = particles;
+  const size_t n = p.size();
   const size_t m = found.size();
+  const size_t blocks = block_count(n);
+  PairList& pl = pairs;
+  pl.particle_begin.resize(blocks + 1);
+  std::vector<uint32_t> block_of(n);
+  for (size_t b = 0; b <= blocks; ++b) pl.particle_begin[b] = static_cast<uint32_t>(b * n / blocks);
+  for (size_t b = 0; b < blocks; ++b)
+    for (uint32_t i = pl.particle_begin[b]; i < pl.particle_begin[b + 1]; ++i)
+      block_of[i] = static_cast<uint32_t>(b);
+
+  // Orient each pair by id, then order them block by block (crossing pairs last), keeping the
+  // search order inside each group: a counting sort.
+  std::vector<uint32_t> group(m);
+  std::vector<uint32_t> start(blocks + 2, 0);
+  for (size_t c = 0; c < m; ++c) {
+    if (p.id[found[c].a] > p.id[found[c].b]) {
+      std::swap(found[c].a, found[c].b);
+      found[c].image = -found[c].image;
+    }
+    const uint32_t ba = block_of[found[c].a], bb = block_of[found[c].b];
+    group[c] = ba == bb ? ba : static_cast<uint32_t>(blocks);
+    ++start[group[c] + 1];
+  }
+  for (size_t g = 0; g <= blocks; ++g) start[g + 1] += start[g];
+  pl.pair_begin.assign(start.begin(), start.end() - 1);
   pl.p1.resize(m);
   pl.p2.resize(m);
   pl.image.resize(m);
+  pl.constants.resize(m);
   pl.history.assign(m, ContactHistory{});
+  pl.active.assign(m, 0);
   pl.force.assign(m, Vec3::Zero());
-  pl.moment1.assign(m, Vec3::Zero());
-  pl.moment2.assign(m, Vec3::Zero());
   pl.normal_spring.assign(m, 0.0);
   size_t attached = 0;
-  for (size_t c = 0; c < m; ++c) {
-    uint32_t i = found[c].a, j = found[c].b;
-    Image k = found[c].image;
-    if (particles.id[i] > particles.id[j]) {
-      std::swap(i, j);
-      k = -k;
-    }
+  for (size_t f = 0; f < m; ++f) {
+    const size_t c = start[group[f]]++;
+    const uint32_t i = found[f].a, j = found[f].b;
     pl.p1[c] = i;
     pl.p2[c] = j;
-    pl.image[c] = k;
+    pl.image[c] = found[f].image;
+    pl.constants[c] = pair_constants(p.radius[i], p.inv_mass[i], p.radius[j], p.inv_mass[j]);
     if (!known.empty()) {
-      auto it = known.find(key_of(particles, i, j, k));
+      auto it = known.find(key_of(p, i, j, found[f].image));
       if (it != known.end()) {
         pl.history[c] = it->second;
+        pl.active[c] = it->second.active;
         ++attached;
       }
     }
@@ -256,19 +308,23 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
     fail(std::to_string(histories->size() - attached) +
          " stored contact histories have no pair in the neighbour list (state inconsistent)");
 
-  // Per-particle slots, filled in pair order so every reduction has a fixed order.
-  const size_t n = particles.size();
+  // Slots of the crossing pairs, filled in pair order so every reduction has a fixed order.
+  const size_t first = pl.crossing_begin();
+  const size_t crossing = m - first;
+  pl.moment1.assign(crossing, Vec3::Zero());
+  pl.moment2.assign(crossing, Vec3::Zero());
   pl.offset.assign(n + 1, 0);
-  for (size_t c = 0; c < m; ++c) {
+  for (size_t c = first; c < m; ++c) {
     ++pl.offset[pl.p1[c] + 1];
     ++pl.offset[pl.p2[c] + 1];
   }
   for (size_t i = 0; i < n; ++i) pl.offset[i + 1] += pl.offset[i];
   pl.slot.resize(pl.offset[n]);
   std::vector<uint32_t> fill(pl.offset.begin(), pl.offset.end() - 1);
-  for (size_t c = 0; c < m; ++c) {
-    pl.slot[fill[pl.p1[c]]++] = static_cast<uint32_t>(2 * c);
-    pl.slot[fill[pl.p2[c]]++] = static_cast<uint32_t>(2 * c + 1);
+  for (size_t c = first; c < m; ++c) {
+    const auto k = static_cast<uint32_t>(c - first);
+    pl.slot[fill[pl.p1[c]]++] = 2 * k;
+    pl.slot[fill[pl.p2[c]]++] = 2 * k + 1;
   }
 }
 
@@ -285,64 +341,248 @@ bool System::needs_rebuild() const {
   return 2.0 * std::sqrt(max2) + drift > numerics.skin;
 }
 
-template <class Law>
+// What a touching pair gives besides its force: moments, heat and boundary work of the step.
+struct PairOutcome {
+  Vec3 moment1, moment2;
+  double slip_heat, rolling_heat, damping_heat;  // J
+  double boundary_work;                          // J, done by the image shift on this pair
+};
+
+namespace {
+
+// Crossing pairs are evaluated in chunks of a fixed size, so that their energy sums are added
+// in an order that does not depend on the thread count.
+constexpr uint32_t crossing_chunk = 2048;
+
+struct EnergySum {
+  double slip = 0.0, rolling = 0.0, damping = 0.0, work = 0.0;
+  void add(const PairOutcome& o) {
+    slip += o.slip_heat;
+    rolling += o.rolling_heat;
+    damping += o.damping_heat;
+    work += o.boundary_work;
+  }
+  void add(const EnergySum& o) {
+    slip += o.slip;
+    rolling += o.rolling;
+    damping += o.damping;
+    work += o.work;
+  }
+};
+
+}  // namespace
+
+// Per-thread scratch of one range of pairs.
+struct RangeScratch {
+  std::vector<uint32_t> touching;  // pairs in overlap, in pair order
+};
+
+// Evaluates the pairs [begin, end): clears the ones that separated, runs the law on the touching
+// ones in batches, stores force and F_n^l per pair and hands each touching pair's force and
+// outcome to sink(c, force, outcome), in pair order.
+template <bool Track, class Law, class Sink>
+void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, RangeScratch& scratch,
+                            Sink&& sink) {
+  using namespace batch;
+  Particles& p = particles;
+  PairList& pl = pairs;
+  const size_t first_crossing = pl.crossing_begin();
+  std::vector<uint32_t>& touching = scratch.touching;
+  touching.resize(end - begin);
+  size_t count = 0;
+  for (uint32_t c = begin; c < end; ++c) {
+    const uint32_t i = pl.p1[c], j = pl.p2[c];
+    const Image& k = pl.image[c];
+    const Vec3 d = (k != Image::Zero() ? Vec3(p.x[j] + cell.image_shift(k)) : p.x[j]) - p.x[i];
+    const double reach = p.radius[i] + p.radius[j];
+    const bool touch = d.squaredNorm() < reach * reach;
+    // Branch-free compaction: whether a pair touches is a coin toss for the branch predictor.
+    touching[count] = c;
+    count += touch;
+    if ((!touch) & (pl.active[c] != 0)) {
+      // Untouched pairs are already clear: only a separation costs stores.
+      pl.history[c] = ContactHistory{};
+      pl.active[c] = 0;
+      pl.force[c].setZero();
+      pl.normal_spring[c] = 0.0;
+      if (c >= first_crossing) {
+        pl.moment1[c - first_crossing].setZero();
+        pl.moment2[c - first_crossing].setZero();
+      }
+    }
+  }
+  touching.resize(count);
+  const Coefficients coeff = coefficients(law);
+  const double dt = numerics.dt;
+  for (size_t g = 0; g < count; g += lanes) {
+    Input in;
+    alignas(64) double buf[27][lanes];
+    for (int l = 0; l < lanes; ++l) {
+      const uint32_t c = touching[std::min(g + l, count - 1)];  // the tail repeats a pair
+      const uint32_t i = pl.p1[c], j = pl.p2[c];
+      const Image& k = pl.image[c];
+      const bool shifted = k != Image::Zero();
+      const Vec3 x2 = shifted ? Vec3(p.x[j] + cell.image_shift(k)) : p.x[j];
+      const Vec3 v2 = shifted ? Vec3(p.v[j] + cell.image_velocity(k)) : p.v[j];
+      const ContactHistory& h = pl.history[c];
+      const Vec3* vectors[] = {&p.x[i], &p.v[i],        &p.w[i],           &x2,      &v2,
+                               &p.w[j], &h.shear_force, &h.rolling_moment, &h.normal};
+      for (int q = 0; q < 9; ++q)
+        for (int a = 0; a < 3; ++a) buf[3 * q + a][l] = (*vectors[q])[a];
+      in.r1[l] = p.radius[i];
+      in.r2[l] = p.radius[j];
+      in.sqrt_mass[l] = pl.constants[c].sqrt_effective_mass;
+      in.rbar[l] = pl.constants[c].effective_radius;
+      in.active[l] = h.active ? -1 : 0;
+    }
+    auto load = [&](int q) -> V3 {
+      V3 r;
+      for (int l = 0; l < lanes; ++l) {
+        r.x[l] = buf[3 * q][l];
+        r.y[l] = buf[3 * q + 1][l];
+        r.z[l] = buf[3 * q + 2][l];
+      }
+      return r;
+    };
+    in.x1 = load(0);
+    in.v1 = load(1);
+    in.w1 = load(2);
+    in.x2 = load(3);
+    in.v2 = load(4);
+    in.w2 = load(5);
+    in.shear_force = load(6);
+    in.rolling_moment = load(7);
+    in.old_normal = load(8);
+    Output out;
+    evaluate<Law::has_rolling, Law::has_dashpots, Track>(coeff, dt, in, out);
+    const size_t valid = std::min<size_t>(lanes, count - g);
+    for (size_t l = 0; l < valid; ++l) {
+      const uint32_t c = touching[g + l];
+      ContactHistory& h = pl.history[c];
+      h.shear_force = Vec3(out.shear_force.x[l], out.shear_force.y[l], out.shear_force.z[l]);
+      h.rolling_moment =
+          Vec3(out.rolling_moment.x[l], out.rolling_moment.y[l], out.rolling_moment.z[l]);
+      h.normal = Vec3(out.normal.x[l], out.normal.y[l], out.normal.z[l]);
+      h.active = true;
+      pl.active[c] = 1;
+      h.slip = out.slip[l] != 0;
+      h.rolling_slip = out.rolling_slip[l] != 0;
+      const Vec3 force(out.force.x[l], out.force.y[l], out.force.z[l]);
+      pl.force[c] = force;
+      pl.normal_spring[c] = out.normal_spring[l];
+      PairOutcome o;
+      o.moment1 = Vec3(out.moment1.x[l], out.moment1.y[l], out.moment1.z[l]);
+      o.moment2 = Vec3(out.moment2.x[l], out.moment2.y[l], out.moment2.z[l]);
+      if constexpr (Track) {
+        o.slip_heat = out.slip_heat[l];
+        o.rolling_heat = out.rolling_heat[l];
+        o.damping_heat = out.damping_heat[l];
+        const Image& k = pl.image[c];
+        // The image moves with the cell: the power it feeds in is -F . v_image (F acts on 2).
+        o.boundary_work = k != Image::Zero() ? -force.dot(cell.image_velocity(k)) * dt : 0.0;
+      }
+      sink(c, force, o);
+    }
+  }
+}
+
+template <bool Track, class Law>
 void System::compute_forces_with(const Law& law) {
   Particles& p = particles;
   PairList& pl = pairs;
-  const double dt = numerics.dt;
-  const long m = static_cast<long>(pl.size());
-  bool parallel_worth_it = m > parallel_threshold;
-#pragma omp parallel for schedule(static) if (parallel_worth_it)
-  for (long c = 0; c < m; ++c) {
-    const uint32_t i = pl.p1[c], j = pl.p2[c];
-    const Image& k = pl.image[c];
-    const bool shifted = k != Image::Zero();
-    const Vec3 x2 = shifted ? Vec3(p.x[j] + cell.image_shift(k)) : p.x[j];
-    const Vec3 v2 = shifted ? Vec3(p.v[j] + cell.image_velocity(k)) : p.v[j];
-    ContactKinematics kin;
-    double l1, l2;
-    if (!contact_kinematics({p.x[i], p.v[i], p.w[i], p.radius[i], p.inv_mass[i]},
-                            {x2, v2, p.w[j], p.radius[j], p.inv_mass[j]}, dt, kin, l1, l2)) {
-      pl.history[c] = ContactHistory{};
-      pl.force[c].setZero();
-      pl.moment1[c].setZero();
-      pl.moment2[c].setZero();
-      pl.normal_spring[c] = 0.0;
-      continue;
-    }
-    const ContactResult r = law.evaluate(kin, pl.history[c]);
-    pl.force[c] = r.force;
-    pl.normal_spring[c] = r.normal_spring;
-    contact_moments(kin.normal, l1, l2, r.force, r.rolling_moment, pl.moment1[c], pl.moment2[c]);
-  }
+  const long blocks = static_cast<long>(pl.blocks());
+  const uint32_t first = static_cast<uint32_t>(pl.crossing_begin());
+  const uint32_t m = static_cast<uint32_t>(pl.size());
+  const long chunks = static_cast<long>((m - first + crossing_chunk - 1) / crossing_chunk);
   const long n = static_cast<long>(p.size());
-  parallel_worth_it = n > parallel_threshold;
-#pragma omp parallel for schedule(static) if (parallel_worth_it)
-  for (long i = 0; i < n; ++i) {
-    Vec3 f = Vec3::Zero(), t = Vec3::Zero();
-    for (uint32_t s = pl.offset[i]; s < pl.offset[i + 1]; ++s) {
-      const uint32_t slot = pl.slot[s];
-      const uint32_t c = slot >> 1;
-      if (slot & 1u) {
-        f += pl.force[c];
-        t += pl.moment2[c];
-      } else {
-        f -= pl.force[c];
-        t += pl.moment1[c];
+  std::vector<EnergySum> block_energy(blocks), chunk_energy(chunks);
+  const bool parallel_worth_it = m > parallel_threshold && blocks > 1;
+#pragma omp parallel if (parallel_worth_it)
+  {
+    RangeScratch scratch;
+    // Inner pairs: straight onto the particles of the block, in pair order.
+#pragma omp for schedule(dynamic, 1)
+    for (long b = 0; b < blocks; ++b) {
+      for (uint32_t i = pl.particle_begin[b]; i < pl.particle_begin[b + 1]; ++i) {
+        p.force[i].setZero();
+        p.torque[i].setZero();
       }
+      EnergySum sum;
+      evaluate_pairs<Track>(law, pl.pair_begin[b], pl.pair_begin[b + 1], scratch,
+                            [&](uint32_t c, const Vec3& force, const PairOutcome& o) {
+                              const uint32_t i = pl.p1[c], j = pl.p2[c];
+                              p.force[i] -= force;
+                              p.torque[i] += o.moment1;
+                              p.force[j] += force;
+                              p.torque[j] += o.moment2;
+                              if constexpr (Track) sum.add(o);
+                            });
+      block_energy[b] = sum;
     }
-    p.force[i] = f;
-    p.torque[i] = t;
+    // Pairs across blocks: results per pair ...
+#pragma omp for schedule(dynamic, 1)
+    for (long chunk = 0; chunk < chunks; ++chunk) {
+      const uint32_t begin = first + static_cast<uint32_t>(chunk) * crossing_chunk;
+      EnergySum sum;
+      evaluate_pairs<Track>(law, begin, std::min(m, begin + crossing_chunk), scratch,
+                            [&](uint32_t c, const Vec3&, const PairOutcome& o) {
+                              pl.moment1[c - first] = o.moment1;
+                              pl.moment2[c - first] = o.moment2;
+                              if constexpr (Track) sum.add(o);
+                            });
+      chunk_energy[chunk] = sum;
+    }
+    // ... then added per particle in pair order.
+#pragma omp for schedule(static)
+    for (long i = 0; i < n; ++i) {
+      const uint32_t end = pl.offset[i + 1];
+      if (pl.offset[i] == end) continue;
+      Vec3 f = p.force[i], t = p.torque[i];
+      for (uint32_t s = pl.offset[i]; s < end; ++s) {
+        const uint32_t slot = pl.slot[s];
+        const uint32_t k = slot >> 1;
+        const size_t c = first + k;
+        if (slot & 1u) {
+          f += pl.force[c];
+          t += pl.moment2[k];
+        } else {
+          f -= pl.force[c];
+          t += pl.moment1[k];
+        }
+      }
+      p.force[i] = f;
+      p.torque[i] = t;
+    }
+  }
+  if constexpr (Track) {
+    EnergySum total;
+    for (const EnergySum& e : block_energy) total.add(e);
+    for (const EnergySum& e : chunk_energy) total.add(e);
+    energy.slip += total.slip;
+    energy.rolling_slip += total.rolling;
+    energy.damping += total.damping;
+    energy.boundary_work += total.work;
   }
   for (Wall& wall : walls.list) {
     Vec3 f = Vec3::Zero();
-    for (uint32_t i : wall.pebbles) f += p.force[i];
+    double power = 0.0;
+    for (uint32_t i : wall.pebbles) {
+      f += p.force[i];
+      // The pebbles move as prescribed; the grains push on them with p.force.
+      power -= p.force[i].dot(p.v[i]);
+    }
     wall.force_on_wall = f;
+    if constexpr (Track) energy.boundary_work += power * numerics.dt;
   }
 }
 
 void System::compute_forces() {
-  with_law(material, [this](const auto& law) { compute_forces_with(law); });
+  with_law(material, [this](const auto& law) {
+    if (numerics.track_energy)
+      compute_forces_with<true>(law);
+    else
+      compute_forces_with<false>(law);
+  });
 }
 
 void System::set_wall_kinematics() {

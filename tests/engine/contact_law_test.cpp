@@ -307,7 +307,7 @@ TEST(Transport, RigidRotationKeepsMagnitudeAndFollowsThePair) {
       k.shear_velocity = Vec3::Zero();
       k.bend_rate = Vec3::Zero();
       k.mean_spin = spin * axis.dot(k.normal);
-      k.effective_mass = 1e-8;
+      k.sqrt_effective_mass = 1e-4;  // m_c = 1e-8 kg
       k.effective_radius = r / 2;
       k.dt = dt;
       law.evaluate(k, h);

@@ -15,16 +15,27 @@ struct BodyView {
   double inv_mass;
 };
 
+// Per-pair constants of the kinematics, computed once per neighbour rebuild.
+struct PairConstants {
+  double sqrt_effective_mass;  // sqrt(m1 m2 / (m1 + m2)) (sqrt(kg)), scaled masses
+  double effective_radius;     // R1 R2 / (R1 + R2) (m)
+};
+
+DEM_INLINE PairConstants pair_constants(double r1, double inv_mass1, double r2, double inv_mass2) {
+  return {std::sqrt(1.0 / (inv_mass1 + inv_mass2)), r1 * r2 / (r1 + r2)};
+}
+
 // Returns false when the spheres do not overlap. On success fills `k` and the lever arms
 // l1 = R1 - delta/2, l2 = R2 - delta/2.
-DEM_INLINE bool contact_kinematics(const BodyView& b1, const BodyView& b2, double dt,
-                                   ContactKinematics& k, double& l1, double& l2) {
+DEM_INLINE bool contact_kinematics(const BodyView& b1, const BodyView& b2,
+                                   const PairConstants& constants, double dt, ContactKinematics& k,
+                                   double& l1, double& l2) {
   const Vec3 d = b2.x - b1.x;
   const double reach = b1.radius + b2.radius;
   const double dist2 = d.squaredNorm();
   if (dist2 >= reach * reach) return false;
   const double dist = std::sqrt(dist2);
-  k.normal = d / dist;
+  k.normal = d * (1.0 / dist);
   k.overlap = reach - dist;
   l1 = b1.radius - 0.5 * k.overlap;
   l2 = b2.radius - 0.5 * k.overlap;
@@ -37,10 +48,16 @@ DEM_INLINE bool contact_kinematics(const BodyView& b1, const BodyView& b2, doubl
   const Vec3 dw = b2.w - b1.w;
   k.bend_rate = dw - dw.dot(k.normal) * k.normal;
   k.mean_spin = 0.5 * (b1.w + b2.w).dot(k.normal);
-  k.effective_mass = 1.0 / (b1.inv_mass + b2.inv_mass);
-  k.effective_radius = b1.radius * b2.radius / reach;
+  k.sqrt_effective_mass = constants.sqrt_effective_mass;
+  k.effective_radius = constants.effective_radius;
   k.dt = dt;
   return true;
+}
+
+DEM_INLINE bool contact_kinematics(const BodyView& b1, const BodyView& b2, double dt,
+                                   ContactKinematics& k, double& l1, double& l2) {
+  return contact_kinematics(b1, b2, pair_constants(b1.radius, b1.inv_mass, b2.radius, b2.inv_mass),
+                            dt, k, l1, l2);
 }
 
 // Moments on the two bodies from the total force F on 2 and the model moment M_r on 2:

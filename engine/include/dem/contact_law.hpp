@@ -25,15 +25,22 @@ struct ContactHistory {
 
 // What the kinematics of one step give the law.
 struct ContactKinematics {
-  Vec3 normal;              // n, unit, from 1 to 2
-  double overlap;           // delta > 0 when touching (m)
-  double normal_rate;       // relative normal velocity, > 0 when separating (m/s)
-  Vec3 shear_velocity;      // relative tangential velocity of the contact point (m/s)
-  Vec3 bend_rate;           // relative angular velocity without its twist part (rad/s)
-  double mean_spin;         // (w1 + w2) . n / 2, the spin that twirls the contact frame (rad/s)
-  double effective_mass;    // m_c (kg)
-  double effective_radius;  // R-bar (m)
-  double dt;                // s
+  Vec3 normal;                 // n, unit, from 1 to 2
+  double overlap;              // delta > 0 when touching (m)
+  double normal_rate;          // relative normal velocity, > 0 when separating (m/s)
+  Vec3 shear_velocity;         // relative tangential velocity of the contact point (m/s)
+  Vec3 bend_rate;              // relative angular velocity without its twist part (rad/s)
+  double mean_spin;            // (w1 + w2) . n / 2, the spin that twirls the contact frame (rad/s)
+  double sqrt_effective_mass;  // sqrt(m_c) (sqrt(kg)): the dashpots scale with it
+  double effective_radius;     // R-bar (m)
+  double dt;                   // s
+};
+
+// Energy one contact turned into heat during one step (J), when the caller asks for it.
+struct ContactDissipation {
+  double slip = 0.0;          // Coulomb slider
+  double rolling_slip = 0.0;  // rolling slider
+  double damping = 0.0;       // normal and shear dashpots
 };
 
 struct ContactResult {
@@ -89,76 +96,86 @@ struct LinearNormalSpring {
 };
 
 struct NormalDashpot {
-  double beta_n;
-  double kn;
+  double coefficient;  // 2 beta_n sqrt(k_n) (sqrt(N kg/m)): times sqrt(m_c) gives c_n
   bool no_tension;
   // Dashpot force on 2 along n; may make the total tensile unless no_tension.
-  double force(double normal_rate, double effective_mass, double spring) const {
-    const double c = 2.0 * beta_n * std::sqrt(effective_mass * kn);
-    double f = -c * normal_rate;
+  DEM_INLINE double force(double normal_rate, double sqrt_mass, double spring) const {
+    double f = -coefficient * sqrt_mass * normal_rate;
     if (no_tension && spring + f < 0.0) f = -spring;
     return f;
   }
 };
 
 struct NoNormalDashpot {
-  double force(double, double, double) const { return 0.0; }
+  DEM_INLINE double force(double, double, double) const { return 0.0; }
 };
+
+// Shrinks `value` onto the ball of radius `limit` when the trial leaves it; returns true then.
+// With Track, adds the energy the slider turned into heat: the mean force over the step times
+// the plastic increment (value_new - trial)/stiffness, which is zero for an elastic step.
+template <bool Track>
+DEM_INLINE bool slide_onto_limit(Vec3& value, const Vec3& trial, double limit, double stiffness,
+                                 double& dissipated) {
+  const double trial2 = trial.squaredNorm();
+  if (trial2 > limit * limit) {
+    const double mag = std::sqrt(trial2);
+    const double scale = (mag > 0.0) ? limit / mag : 0.0;
+    const Vec3 capped = trial * scale;
+    if constexpr (Track)
+      dissipated += 0.5 * (1.0 - scale) * (value + capped).dot(trial) / stiffness;
+    value = capped;
+    return true;
+  }
+  value = trial;
+  return false;
+}
 
 // Incremental shear spring with a Coulomb slider on the linear normal force only.
 struct CoulombShearSpring {
   double ks;
   double mu;
   // Updates the stored force in place; returns true when sliding.
+  template <bool Track = false>
+  DEM_INLINE bool update(Vec3& shear_force, const Vec3& shear_increment, double normal_spring,
+                         double& dissipated) const {
+    return slide_onto_limit<Track>(shear_force, shear_force - ks * shear_increment,
+                                   mu * normal_spring, ks, dissipated);
+  }
   bool update(Vec3& shear_force, const Vec3& shear_increment, double normal_spring) const {
-    const Vec3 trial = shear_force - ks * shear_increment;
-    const double limit = mu * normal_spring;
-    const double trial2 = trial.squaredNorm();
-    if (trial2 > limit * limit) {
-      const double mag = std::sqrt(trial2);
-      shear_force = (mag > 0.0) ? Vec3(trial * (limit / mag)) : Vec3::Zero();
-      return true;
-    }
-    shear_force = trial;
-    return false;
+    double unused = 0.0;
+    return update<false>(shear_force, shear_increment, normal_spring, unused);
   }
 };
 
 struct ShearDashpot {
-  double beta_s;
-  double ks;
+  double coefficient;  // 2 beta_s sqrt(k_s)
   bool slip_cut;
-  Vec3 force(const Vec3& shear_velocity, double effective_mass, bool slipping) const {
+  DEM_INLINE Vec3 force(const Vec3& shear_velocity, double sqrt_mass, bool slipping) const {
     if (slip_cut && slipping) return Vec3::Zero();
-    return -2.0 * beta_s * std::sqrt(effective_mass * ks) * shear_velocity;
+    return (-coefficient * sqrt_mass) * shear_velocity;
   }
 };
 
 struct NoShearDashpot {
-  Vec3 force(const Vec3&, double, bool) const { return Vec3::Zero(); }
+  DEM_INLINE Vec3 force(const Vec3&, double, bool) const { return Vec3::Zero(); }
 };
 
 // Rotational spring k_r = k_s R^2 on the bend rotation, slider mu_r R F_n^l.
 struct RollingSpring {
   double ks;
   double mu_r;
-  bool update(Vec3& moment, const Vec3& bend_increment, double radius, double normal_spring) const {
+  template <bool Track = false>
+  DEM_INLINE bool update(Vec3& moment, const Vec3& bend_increment, double radius,
+                         double normal_spring, double& dissipated) const {
     const double kr = ks * radius * radius;
-    const Vec3 trial = moment - kr * bend_increment;
-    const double limit = mu_r * radius * normal_spring;
-    const double trial2 = trial.squaredNorm();
-    if (trial2 > limit * limit) {
-      const double mag = std::sqrt(trial2);
-      moment = (mag > 0.0) ? Vec3(trial * (limit / mag)) : Vec3::Zero();
-      return true;
-    }
-    moment = trial;
-    return false;
+    return slide_onto_limit<Track>(moment, moment - kr * bend_increment,
+                                   mu_r * radius * normal_spring, kr, dissipated);
   }
 };
 
 struct NoRollingSpring {
-  bool update(Vec3& moment, const Vec3&, double, double) const {
+  template <bool Track = false>
+  DEM_INLINE bool update(Vec3& moment, const Vec3&, double, double, double&) const {
     moment.setZero();
     return false;
   }
@@ -178,8 +195,10 @@ struct ContactLaw {
   Rolling rolling;
 
   // One step of an overlapping contact (PFC order, physics.md 1.4). `h` carries the stored
-  // state in and out.
-  DEM_INLINE ContactResult evaluate(const ContactKinematics& k, ContactHistory& h) const {
+  // state in and out; with Track, `d` gains the energy dissipated in this step.
+  template <bool Track = false>
+  DEM_INLINE ContactResult evaluate(const ContactKinematics& k, ContactHistory& h,
+                                    ContactDissipation& d) const {
     const double dn = k.normal_rate * k.dt;  // normal increment (> 0 separating)
     double activation = 1.0;                 // fraction of the step spent in overlap
     if (!h.active) {
@@ -192,15 +211,22 @@ struct ContactLaw {
       if constexpr (has_rolling) h.rolling_moment = transport.apply(h.rolling_moment);
     }
     const double fn_spring = normal.force(k.overlap);
-    h.slip = shear.update(h.shear_force, k.shear_velocity * (activation * k.dt), fn_spring);
-    h.rolling_slip =
-        rolling.update(h.rolling_moment, k.bend_rate * k.dt, k.effective_radius, fn_spring);
-    const double fn_damp = normal_damping.force(k.normal_rate, k.effective_mass, fn_spring);
-    const Vec3 fs_damp = shear_damping.force(k.shear_velocity, k.effective_mass, h.slip);
+    h.slip = shear.template update<Track>(h.shear_force, k.shear_velocity * (activation * k.dt),
+                                          fn_spring, d.slip);
+    h.rolling_slip = rolling.template update<Track>(h.rolling_moment, k.bend_rate * k.dt,
+                                                    k.effective_radius, fn_spring, d.rolling_slip);
+    const double fn_damp = normal_damping.force(k.normal_rate, k.sqrt_effective_mass, fn_spring);
+    const Vec3 fs_damp = shear_damping.force(k.shear_velocity, k.sqrt_effective_mass, h.slip);
+    if constexpr (Track && has_dashpots)
+      d.damping -= (fn_damp * k.normal_rate + fs_damp.dot(k.shear_velocity)) * k.dt;
     h.normal = k.normal;
     h.active = true;
     return {(fn_spring + fn_damp) * k.normal + h.shear_force + fs_damp, h.rolling_moment,
             fn_spring};
+  }
+  ContactResult evaluate(const ContactKinematics& k, ContactHistory& h) const {
+    ContactDissipation unused;
+    return evaluate<false>(k, h, unused);
   }
 };
 
@@ -216,8 +242,8 @@ Law make_law(const Material& m) {
   law.shear = {m.ks, m.mu};
   const int mode = static_cast<int>(m.dashpot_mode);
   if constexpr (Law::has_dashpots) {
-    law.normal_damping = {m.beta_n, m.kn, mode == 1 || mode == 3};
-    law.shear_damping = {m.beta_s, m.ks, mode == 2 || mode == 3};
+    law.normal_damping = {2.0 * m.beta_n * std::sqrt(m.kn), mode == 1 || mode == 3};
+    law.shear_damping = {2.0 * m.beta_s * std::sqrt(m.ks), mode == 2 || mode == 3};
   }
   if constexpr (Law::has_rolling) law.rolling = {m.ks, m.mu_r};
   return law;

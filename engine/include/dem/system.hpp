@@ -12,10 +12,14 @@
 
 namespace dem {
 
+struct RangeScratch;
+
 struct NumericsSettings {
   double dt = 0.0;          // s, time step (see critical_time_step)
   double skin = 0.0;        // m, Verlet skin added to the contact distance
   double mass_scale = 1.0;  // density scaling factor lambda on every mass and inertia
+  // Book work and dissipation in System::energy (costs a few per cent of a step).
+  bool track_energy = true;
 };
 
 class System {
@@ -70,6 +74,10 @@ class System {
   double volume() const;
   double grain_volume() const;
 
+  // Density scaling lambda on every mass and inertia, applied to a live scene: the inverse
+  // masses and the per-pair constants follow.
+  void set_mass_scale(double lambda);
+
   bool needs_rebuild() const;
   void rebuild();
 
@@ -82,8 +90,11 @@ class System {
   void sort_particles_spatially();
   void build_pairs(const std::vector<StoredContact>* histories, bool strict);
   void set_wall_kinematics();
-  template <class Law>
+  template <bool Track, class Law>
   void compute_forces_with(const Law& law);
+  template <bool Track, class Law, class Sink>
+  void evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, RangeScratch& scratch,
+                      Sink&& sink);
 };
 
 // Critical time step estimate (s): per grain min(sqrt(m/k_tran), sqrt(I/k_rot)) with

@@ -1,0 +1,212 @@
+#pragma once
+// The contact law of contact_law.hpp evaluated on a batch of touching pairs at once, lane by
+// lane in short vectors (GCC vector extensions: AVX where the build allows it, else SSE2
+// pairs). Every lane does exactly the operations of the scalar law, in IEEE arithmetic with
+// no reassociation, so a pair's result does not depend on which batch or lane it lands in:
+// the thread count and the vector width never change the bits.
+#include <cmath>
+#include <cstdint>
+
+#include "dem/contact_law.hpp"
+
+namespace dem::batch {
+
+// The widest vector the build targets; the width never changes a result, only the speed.
+#if defined(__AVX512F__)
+constexpr int lanes = 8;
+#elif defined(__AVX__)
+constexpr int lanes = 4;
+#else
+constexpr int lanes = 2;
+#endif
+typedef double vd __attribute__((vector_size(lanes * sizeof(double))));
+typedef int64_t vm __attribute__((vector_size(lanes * sizeof(int64_t))));
+
+DEM_INLINE vd splat(double a) {
+  return vd{} + a;
+}
+DEM_INLINE vd select(vm m, vd a, vd b) {
+  return m ? a : b;
+}
+DEM_INLINE vd vsqrt(vd a) {
+#if defined(__AVX512F__)
+  return __builtin_ia32_sqrtpd512_mask(a, a, -1, 4);
+#elif defined(__AVX__)
+  return __builtin_ia32_sqrtpd256(a);
+#elif defined(__SSE2__)
+  return __builtin_ia32_sqrtpd(a);
+#else
+  vd r;
+  for (int l = 0; l < lanes; ++l) r[l] = __builtin_sqrt(a[l]);
+  return r;
+#endif
+}
+DEM_INLINE vd vmin(vd a, vd b) {
+  return a < b ? a : b;
+}
+
+struct V3 {
+  vd x, y, z;
+};
+DEM_INLINE V3 operator+(const V3& a, const V3& b) {
+  return {a.x + b.x, a.y + b.y, a.z + b.z};
+}
+DEM_INLINE V3 operator-(const V3& a, const V3& b) {
+  return {a.x - b.x, a.y - b.y, a.z - b.z};
+}
+DEM_INLINE V3 operator*(const V3& a, vd s) {
+  return {a.x * s, a.y * s, a.z * s};
+}
+DEM_INLINE V3 operator*(vd s, const V3& a) {
+  return {s * a.x, s * a.y, s * a.z};
+}
+DEM_INLINE V3 operator-(const V3& a) {
+  return {-a.x, -a.y, -a.z};
+}
+DEM_INLINE vd dot(const V3& a, const V3& b) {
+  return a.x * b.x + a.y * b.y + a.z * b.z;
+}
+DEM_INLINE V3 cross(const V3& a, const V3& b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+DEM_INLINE V3 select(vm m, const V3& a, const V3& b) {
+  return {m ? a.x : b.x, m ? a.y : b.y, m ? a.z : b.z};
+}
+DEM_INLINE V3 zero3() {
+  return {vd{}, vd{}, vd{}};
+}
+
+// One batch, gathered lane by lane: lane l is a touching pair.
+struct Input {
+  V3 x1, v1, w1, x2, v2, w2;  // particle 2 seen through its image
+  vd r1, r2, sqrt_mass, rbar;
+  V3 shear_force, rolling_moment, old_normal;  // stored history
+  vm active;                                   // history was active
+};
+
+struct Output {
+  V3 force, moment1, moment2, shear_force, rolling_moment, normal;
+  vd normal_spring;
+  vm slip, rolling_slip;
+  vd slip_heat, rolling_heat, damping_heat;  // J (Track only)
+};
+
+// The law's constants as a batch kernel needs them.
+struct Coefficients {
+  double kn, ks, mu, mu_r;
+  double normal_damping = 0.0, shear_damping = 0.0;  // 2 beta sqrt(k)
+  bool no_tension = false, slip_cut = false;
+};
+
+template <class Law>
+Coefficients coefficients(const Law& law) {
+  Coefficients c{law.normal.kn, law.shear.ks, law.shear.mu, 0.0};
+  if constexpr (Law::has_rolling) c.mu_r = law.rolling.mu_r;
+  if constexpr (Law::has_dashpots) {
+    c.normal_damping = law.normal_damping.coefficient;
+    c.shear_damping = law.shear_damping.coefficient;
+    c.no_tension = law.normal_damping.no_tension;
+    c.slip_cut = law.shear_damping.slip_cut;
+  }
+  return c;
+}
+
+// FrameTransport::apply, lane-wise.
+struct Transport {
+  V3 n, axis;
+  vd cos_tilt, axis_scale, cos_twirl, sin_twirl;
+  vm tilt;
+  DEM_INLINE Transport(const V3& n_old, const V3& n_new, vd phi) : n(n_new) {
+    cos_tilt = dot(n_old, n_new);
+    axis = cross(n_old, n_new);
+    tilt = cos_tilt > splat(-0.999999);
+    axis_scale = select(tilt, splat(1.0) / (splat(1.0) + cos_tilt), vd{});
+    const vd t = splat(0.5) * phi;
+    const vd inv = splat(1.0) / (splat(1.0) + t * t);
+    cos_twirl = (splat(1.0) - t * t) * inv;
+    sin_twirl = splat(2.0) * t * inv;
+  }
+  DEM_INLINE V3 apply(const V3& v) const {
+    V3 r = select(tilt, v * cos_tilt + cross(axis, v) + axis * (dot(axis, v) * axis_scale), v);
+    r = r * cos_twirl + cross(n, r) * sin_twirl + n * (dot(n, r) * (splat(1.0) - cos_twirl));
+    return r - n * dot(n, r);
+  }
+};
+
+// Slider of slide_onto_limit, lane-wise.
+template <bool Track>
+DEM_INLINE V3 slide(const V3& value, const V3& trial, vd limit, vd stiffness, vm& sliding,
+                    vd& heat) {
+  const vd trial2 = dot(trial, trial);
+  sliding = trial2 > limit * limit;
+  const vd mag = vsqrt(trial2);
+  const vd scale = select(sliding, select(mag > vd{}, limit / mag, vd{}), splat(1.0));
+  const V3 capped = select(sliding, trial * scale, trial);
+  if constexpr (Track)
+    heat = select(sliding,
+                  splat(0.5) * (splat(1.0) - scale) * dot(value + capped, trial) / stiffness, vd{});
+  return capped;
+}
+
+// ContactLaw::evaluate plus contact_kinematics and contact_moments, for touching pairs.
+template <bool Rolling, bool Dashpots, bool Track>
+DEM_INLINE void evaluate(const Coefficients& k, double dt_s, const Input& in, Output& out) {
+  const vd one = splat(1.0), half = splat(0.5), dt = splat(dt_s);
+  const V3 d = in.x2 - in.x1;
+  const vd reach = in.r1 + in.r2;
+  const vd dist = vsqrt(dot(d, d));
+  const V3 n = d * (one / dist);
+  const vd overlap = reach - dist;
+  const vd l1 = in.r1 - half * overlap;
+  const vd l2 = in.r2 - half * overlap;
+  const V3 u1 = in.v1 + l1 * cross(in.w1, n);
+  const V3 u2 = in.v2 - l2 * cross(in.w2, n);
+  const V3 du = u2 - u1;
+  const vd normal_rate = dot(du, n);
+  const V3 shear_velocity = du - normal_rate * n;
+  const V3 dw = in.w2 - in.w1;
+  const V3 bend_rate = dw - dot(dw, n) * n;
+  const vd mean_spin = half * dot(in.w1 + in.w2, n);
+
+  const vd dn = normal_rate * dt;
+  const vd activation = select(in.active, one, select(dn < vd{}, vmin(one, overlap / -dn), one));
+  const Transport transport(in.old_normal, n, mean_spin * dt);
+  const V3 fs_old = select(in.active, transport.apply(in.shear_force), zero3());
+  const vd fn_spring = splat(k.kn) * overlap;
+  vd slip_heat{}, rolling_heat{};
+  out.shear_force =
+      slide<Track>(fs_old, fs_old - splat(k.ks) * (shear_velocity * (activation * dt)),
+                   splat(k.mu) * fn_spring, splat(k.ks), out.slip, slip_heat);
+  if constexpr (Rolling) {
+    const V3 mr_old = select(in.active, transport.apply(in.rolling_moment), zero3());
+    const vd kr = splat(k.ks) * in.rbar * in.rbar;
+    out.rolling_moment =
+        slide<Track>(mr_old, mr_old - kr * (bend_rate * dt), splat(k.mu_r) * in.rbar * fn_spring,
+                     kr, out.rolling_slip, rolling_heat);
+  } else {
+    out.rolling_moment = zero3();
+    out.rolling_slip = vm{};
+  }
+  vd fn_damp{};
+  V3 fs_damp = zero3();
+  if constexpr (Dashpots) {
+    fn_damp = -splat(k.normal_damping) * in.sqrt_mass * normal_rate;
+    if (k.no_tension) fn_damp = select(fn_spring + fn_damp < vd{}, -fn_spring, fn_damp);
+    fs_damp = (-splat(k.shear_damping) * in.sqrt_mass) * shear_velocity;
+    if (k.slip_cut) fs_damp = select(out.slip, zero3(), fs_damp);
+  }
+  if constexpr (Track) {
+    out.slip_heat = slip_heat;
+    out.rolling_heat = rolling_heat;
+    out.damping_heat =
+        Dashpots ? -(fn_damp * normal_rate + dot(fs_damp, shear_velocity)) * dt : vd{};
+  }
+  out.normal = n;
+  out.normal_spring = fn_spring;
+  out.force = (fn_spring + fn_damp) * n + out.shear_force + fs_damp;
+  const V3 q = cross(n, out.force);
+  out.moment1 = -(l1 * q) - out.rolling_moment;
+  out.moment2 = -(l2 * q) + out.rolling_moment;
+}
+
+}  // namespace dem::batch
