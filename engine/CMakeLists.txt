@@ -6,6 +6,7 @@ add_library(dem_engine
   src/measure.cpp
   src/reference_kernel.cpp
   src/boundary_control.cpp
+  src/stability_guard.cpp
 )
 target_include_directories(dem_engine PUBLIC include)
 target_link_libraries(dem_engine PUBLIC Eigen3::Eigen)

@@ -40,6 +40,12 @@ void consolidate(StageRun& run) {
   uint64_t settled_since = 0;
   bool done = false;
   double initial_error = -1.0;
+  // The last servo reading, for the report of a servo that runs out of steps: after the last
+  // advance() the forces may belong to a rebuilt pair list and say nothing.
+  StressState last_stress{Mat3::Zero(), 0.0, 0.0};
+  double last_worst = 1.0;
+  int last_worst_axis = 0;
+  double last_unbalanced = -1.0;  // not measured yet
   while (!done) {
     loop.compute_forces();
     if (loop.steps() % servo_interval == 0) {
@@ -50,6 +56,7 @@ void consolidate(StageRun& run) {
       double worst = 0.0;
       for (int a = 0; a < 3; ++a) {
         const double error = st.sigma(a, a) - target;
+        if (std::abs(error) / target >= worst) last_worst_axis = a;
         worst = std::max(worst, std::abs(error) / target);
         // Extension-positive rate, compression-positive stress: compress while below target.
         const double rate = alpha * error / (stiffness[a] * servo_time);
@@ -57,6 +64,8 @@ void consolidate(StageRun& run) {
       }
       set_rates(s, rates, true);
       if (initial_error < 0) initial_error = worst;
+      last_stress = st;
+      last_worst = worst;
       for (auto it = record_pressures.begin(); it != record_pressures.end();) {
         if (st.p >= (1.0 - tolerance) * *it) {
           const Measurements m = loop.sample();
@@ -70,6 +79,7 @@ void consolidate(StageRun& run) {
       settled_since = worst < tolerance ? settled_since + servo_interval : 0;
       if (settled_since >= hold_steps) {
         const Measurements& m = loop.sample();
+        last_unbalanced = m.mean_unbalanced_ratio;
         if (m.mean_unbalanced_ratio < unbalanced_limit) done = true;
       }
       char detail[160];
@@ -88,10 +98,29 @@ void consolidate(StageRun& run) {
     if (done) set_rates(s, BoundaryRates{}, true);
     loop.advance();
     if (!done && loop.steps() >= max_steps) {
-      throw std::runtime_error("stress servo did not converge within " + key("max_steps") + " = " +
-                               std::to_string(max_steps) +
-                               " steps (p' = " + std::to_string(stress_state(s).p) +
-                               " Pa, target " + std::to_string(target) + " Pa)");
+      // A failed servo leaves a state that is no result: the same stop as a guard trip, with
+      // a diagnostic file instead of the output.
+      static const char* axis[3] = {"xx", "yy", "zz"};
+      GuardTrip trip;
+      trip.step = s.step;
+      trip.where = sec + " stress servo";
+      trip.quantity = "steps without convergence";
+      trip.value = static_cast<double>(loop.steps());
+      trip.limit = static_cast<double>(max_steps);
+      char unbalanced[32] = "not measured";
+      if (last_unbalanced >= 0)
+        std::snprintf(unbalanced, sizeof unbalanced, "%.3g", last_unbalanced);
+      char detail[400];
+      std::snprintf(detail, sizeof detail,
+                    "%s = %llu reached with p' = %.6g Pa vs target %.6g Pa (sigma_%s = %.6g Pa, "
+                    "worst axis error %.3g%% vs %s = %.3g%%; unbalanced ratio %s vs %s = %.3g)",
+                    key("max_steps").c_str(), static_cast<unsigned long long>(max_steps),
+                    last_stress.p, target, axis[last_worst_axis],
+                    last_stress.sigma(last_worst_axis, last_worst_axis), 100 * last_worst,
+                    key("tolerance").c_str(), 100 * tolerance, unbalanced,
+                    key("unbalanced_ratio").c_str(), unbalanced_limit);
+      trip.detail = detail;
+      loop.fail(std::move(trip));
     }
   }
   loop.finish();

@@ -18,9 +18,17 @@ dem_test_folder(pipeline_tests pipeline dem_pipeline)
 add_test(NAME e2e.tiny_dag
          COMMAND bash ${CMAKE_SOURCE_DIR}/tests/e2e/tiny_dag.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
 set_tests_properties(e2e.tiny_dag PROPERTIES LABELS e2e TIMEOUT 900 RUN_SERIAL TRUE)
+# SIGKILL mid-DAG, a full disk, an impossible output folder, damaged inputs.
+add_test(NAME e2e.faults
+         COMMAND bash ${CMAKE_SOURCE_DIR}/tests/e2e/faults.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+set_tests_properties(e2e.faults PROPERTIES LABELS e2e TIMEOUT 600 RUN_SERIAL TRUE)
 dem_test_folder(analysis_tests analysis dem_pipeline dem_analysis)
 # The analysis tests run the tools and the stages as programs.
 if(TARGET analysis_tests)
   add_dependencies(analysis_tests dem-series dem-fabric dem-inspect dem-specimen dem-consolidate
                    dem-cyclic dem-shear)
+endif()
+# The stability-guard stage tests run these stages as programs.
+if(TARGET pipeline_tests)
+  add_dependencies(pipeline_tests dem-specimen dem-consolidate dem-run)
 endif()

@@ -5,6 +5,47 @@
 
 namespace dem {
 
+namespace {
+
+// Energy stored in the springs of active pair c, added term by term: measure() and
+// mechanical_energy() must give the same bits.
+inline void add_contact_strain_energy(const System& s, size_t c, double& sum) {
+  const Particles& p = s.particles;
+  const PairList& pl = s.pairs;
+  const Material& mat = s.material;
+  const ContactHistory& h = pl.history[c];
+  const uint32_t i = pl.p1[c], j = pl.p2[c];
+  const double fn = pl.normal_spring[c];
+  sum += 0.5 * fn * fn / mat.kn;
+  if (mat.ks > 0) sum += 0.5 * h.shear_force.squaredNorm() / mat.ks;
+  const double rbar = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
+  const double kr = mat.ks * rbar * rbar;
+  if (mat.has_rolling()) sum += 0.5 * h.rolling_moment.squaredNorm() / kr;
+}
+
+// Kinetic energy of grain i at the full step: the stored velocities are half a step behind.
+inline void add_grain_kinetic_energy(const System& s, size_t i, double& sum) {
+  const Particles& p = s.particles;
+  const double dt = s.numerics.dt;
+  const Vec3 v = p.v[i] + 0.5 * dt * p.force[i] * p.inv_mass[i];
+  const Vec3 w = p.w[i] + 0.5 * dt * p.torque[i] * p.inv_inertia[i];
+  const double ms = s.numerics.mass_scale;
+  sum += 0.5 * ms * (p.mass[i] * v.squaredNorm() + p.inertia[i] * w.squaredNorm());
+}
+
+}  // namespace
+
+MechanicalEnergy mechanical_energy(const System& s) {
+  MechanicalEnergy out;
+  const PairList& pl = s.pairs;
+  for (size_t c = 0; c < pl.size(); ++c)
+    if (pl.history[c].active) add_contact_strain_energy(s, c, out.strain);
+  const Particles& p = s.particles;
+  for (size_t i = 0; i < p.size(); ++i)
+    if (p.kind[i] == Kind::grain) add_grain_kinetic_energy(s, i, out.kinetic);
+  return out;
+}
+
 double inertial_number(double strain_rate, double mean_diameter, double density, double p,
                        double p_floor) {
   return std::abs(strain_rate) * mean_diameter * std::sqrt(density / std::max(p, p_floor));
@@ -38,11 +79,8 @@ Measurements measure(const System& s) {
     out.max_overlap_ratio =
         std::max(out.max_overlap_ratio, overlap / std::min(p.radius[i], p.radius[j]));
     const double fn = pl.normal_spring[c];
-    out.strain_energy += 0.5 * fn * fn / mat.kn;
-    if (mat.ks > 0) out.strain_energy += 0.5 * h.shear_force.squaredNorm() / mat.ks;
+    add_contact_strain_energy(s, c, out.strain_energy);
     const double rbar = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
-    const double kr = mat.ks * rbar * rbar;
-    if (mat.has_rolling()) out.strain_energy += 0.5 * h.rolling_moment.squaredNorm() / kr;
     fsum += pl.force[c].norm();
     ++fcount;
     const bool gi = p.kind[i] == Kind::grain, gj = p.kind[j] == Kind::grain;
@@ -76,7 +114,6 @@ Measurements measure(const System& s) {
     out.wall_sigma_zz = (ft.z() - fb.z()) / (2.0 * area);
     out.wall_tau = (fb.x() - ft.x()) / (2.0 * area);
   }
-  const double dt = s.numerics.dt;
   size_t n0 = 0, n1 = 0;
   double unbalanced = 0.0;
   for (size_t i = 0; i < p.size(); ++i) {
@@ -84,10 +121,7 @@ Measurements measure(const System& s) {
     ++out.grains;
     n0 += contacts_of[i] == 0;
     n1 += contacts_of[i] == 1;
-    const Vec3 v = p.v[i] + 0.5 * dt * p.force[i] * p.inv_mass[i];
-    const Vec3 w = p.w[i] + 0.5 * dt * p.torque[i] * p.inv_inertia[i];
-    const double ms = s.numerics.mass_scale;
-    out.kinetic_energy += 0.5 * ms * (p.mass[i] * v.squaredNorm() + p.inertia[i] * w.squaredNorm());
+    add_grain_kinetic_energy(s, i, out.kinetic_energy);
     unbalanced += p.force[i].norm();
   }
   out.rattlers = n0 + n1;

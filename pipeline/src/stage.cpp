@@ -40,7 +40,7 @@ void apply_numerics(StageRun& run) {
   dem::System& s = run.system;
   const nlohmann::json& config = run.config;
   s.material = material_from(config);
-  s.numerics.mass_scale = number_at(config, "numerics.density_scaling");
+  s.set_mass_scale(number_at(config, "numerics.density_scaling"));
   s.numerics.skin =
       number_at(config, "numerics.skin_fraction") * dem::mean_grain_diameter(s.particles);
   const double critical = dem::critical_time_step(s);
@@ -58,6 +58,17 @@ void apply_numerics(StageRun& run) {
                           run.input->extras.controller.value("dt_basis", nlohmann::json()) == basis;
   if (!same_basis) s.numerics.dt = factor * critical;
   run.extras.controller["dt_basis"] = basis;
+}
+
+dem::GuardLimits guard_limits(const nlohmann::json& config) {
+  dem::GuardLimits limits;
+  limits.max_overlap_fraction = number_at(config, "numerics.max_overlap_fraction");
+  limits.max_energy_creation = number_at(config, "numerics.max_energy_creation");
+  return limits;
+}
+
+std::string diagnostic_path(const std::string& out_path) {
+  return out_path + ".diagnostic.h5";
 }
 
 nlohmann::json model_identity(const dem::Material& m) {
@@ -95,6 +106,34 @@ std::string one_line(std::string s) {
   for (char& c : s)
     if (c == '\n' || c == '\r') c = ' ';
   return s;
+}
+
+// The state at a guard trip, for a post-mortem in dem-inspect or ParaView: written beside the
+// output under a name no stage reads, with the failed event as the last of its lineage. A
+// failure here is reported and does not hide the trip itself.
+void write_diagnostic(const StageSpec& spec, StageRun& run, const std::string& in_path,
+                      const std::string& out_path, nlohmann::json& event) {
+  const std::string path = diagnostic_path(out_path);
+  try {
+    if (!in_path.empty() && fs::exists(path) && fs::exists(in_path) &&
+        fs::equivalent(path, in_path))
+      throw std::invalid_argument(path + " is the input checkpoint");
+    CheckpointExtras extras = run.extras;
+    extras.kind = "diagnostic";
+    extras.model = model_identity(run.system.material);
+    nlohmann::json logged = event;
+    logged["diagnostic"] = path;
+    extras.events.push_back(logged);
+    write_checkpoint(path, run.system, extras);
+    write_xdmf_sidecar_or_warn(path, run.system.particles.size(), spec.executable);
+    event["diagnostic"] = path;
+    std::fprintf(stderr, "[%s] wrote the state at the failure to %s\n", spec.stage.c_str(),
+                 path.c_str());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: error: could not write the diagnostic state: %s\n",
+                 spec.executable.c_str(), one_line(e.what()).c_str());
+    event["diagnostic_error"] = one_line(e.what());
+  }
 }
 
 }  // namespace
@@ -156,6 +195,11 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
     if (spec.needs_input) {
       run.input = read_checkpoint(in_path);
       const std::string& kind = run.input->extras.kind;
+      // Whatever a stage accepts, the state of a failed run is no result to continue from.
+      if (kind == "diagnostic")
+        throw std::invalid_argument(in_path +
+                                    " is the diagnostic state of a failed stage (see its last "
+                                    "provenance event), not a result: inspect it with dem-inspect");
       bool ok = spec.accepted_kinds.empty();
       for (const auto& k : spec.accepted_kinds) ok = ok || k == kind;
       if (!ok) {
@@ -198,6 +242,21 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
     event["end_utc"] = utc_now();
     event["wall_s"] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+    if (const auto* tripped = dynamic_cast<const GuardTripped*>(&e)) {
+      const dem::GuardTrip& t = tripped->trip();
+      // NaN and inf have no JSON form; the text of the message keeps them.
+      const auto json_number = [](double x) {
+        return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(std::to_string(x));
+      };
+      event["guard"] = {{"step", t.step},
+                        {"where", t.where},
+                        {"quantity", t.quantity},
+                        {"value", json_number(t.value)},
+                        {"limit", json_number(t.limit)},
+                        {"detail", t.detail}};
+      event["steps"] = run.steps_run;
+      write_diagnostic(spec, run, in_path, out_path, event);
+    }
     try {
       append_line(events_path,
                   event.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));

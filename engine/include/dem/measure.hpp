@@ -32,6 +32,14 @@ struct Measurements {
 
 Measurements measure(const System& s);
 
+// The kinetic and strain energy of Measurements (J), summed in the same order, without the
+// rest of measure(): cheap enough for a stability check every few steps.
+struct MechanicalEnergy {
+  double kinetic = 0.0;  // J, translational + rotational at full step (scaled masses)
+  double strain = 0.0;   // J, F_n^2/(2 k_n) + |F_s|^2/(2 k_s) + |M_r|^2/(2 k_r), k_r = k_s Rbar^2
+};
+MechanicalEnergy mechanical_energy(const System& s);
+
 // Inertial number I = gamma_dot d_mean sqrt(rho_scaled / p), with p floored at p_floor (Pa).
 double inertial_number(double strain_rate, double mean_diameter, double density, double p,
                        double p_floor = 1e3);

@@ -5,12 +5,14 @@
 #include <CLI/CLI.hpp>
 #include <functional>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "dem/pipeline/checkpoint.hpp"
+#include "dem/stability_guard.hpp"
 
 namespace dem::pipeline {
 
@@ -40,6 +42,22 @@ struct StageSpec {
   std::function<void(StageRun&)> protocol;
 };
 
+// A run that must stop because its state can no longer be trusted (a stability guard tripped)
+// or its control gave up (a servo that did not converge). stage_main reports the trip on one
+// line, writes the state to diagnostic_path(--out) and fails; the output is never written.
+class GuardTripped : public std::runtime_error {
+ public:
+  explicit GuardTripped(dem::GuardTrip trip)
+      : std::runtime_error(trip.message()), trip_(std::move(trip)) {}
+  const dem::GuardTrip& trip() const { return trip_; }
+
+ private:
+  dem::GuardTrip trip_;
+};
+
+// "<out>.diagnostic.h5": where a failed stage leaves its last state, never the output name.
+std::string diagnostic_path(const std::string& out_path);
+
 // Runs a stage; returns the process exit code (0 success, 1 failure, 2 bad command line).
 int stage_main(int argc, char** argv, const StageSpec& spec);
 
@@ -51,6 +69,8 @@ int configured_threads(const nlohmann::json& config);
 // stage split into two runs steps exactly as one. Refuses a dt_factor above 1 unless
 // numerics.force_dt is set, naming both time steps. Records the basis in the controller.
 void apply_numerics(StageRun& run);
+// The stability limits of numerics.max_overlap_fraction and numerics.max_energy_creation.
+dem::GuardLimits guard_limits(const nlohmann::json& config);
 // The contact-law identity recorded in /model.
 nlohmann::json model_identity(const dem::Material& m);
 
