@@ -2,7 +2,9 @@
 // vertically, lateral lengths fixed). The shear direction reverses when tau reaches
 // +-CSR p'0 (or at +-cyclic.max_strain, the double-amplitude limit, whichever comes first);
 // after the configured number of cycles the last unloading stops at tau = 0, the residual
-// state [a].
+// state [a]; with cyclic.stop_at_liquefaction it stops at initial liquefaction instead. The
+// shear rate is cyclic.strain_rate, or with cyclic.rate_mode "inertial" follows p' (see
+// LoadingLoop::adapt_shear_rate).
 #include <cmath>
 #include <cstdio>
 
@@ -21,12 +23,14 @@ void cyclic(StageRun& run) {
   const double p0 = ctl.value("p0", stress_state(s).p);
   const double csr = number_at(run.config, "cyclic.csr");
   const int64_t cycles = integer_at(run.config, "cyclic.cycles");
-  const double rate = number_at(run.config, "cyclic.strain_rate");
+  const ShearRateControl rate = shear_rate_control(run.config, "cyclic");
+  const bool stop_at_liquefaction = flag_at(run.config, "cyclic.stop_at_liquefaction");
   const double max_strain = number_at(run.config, "cyclic.max_strain");
   const double amplitude = csr * p0;
   const double reference = ctl.value("strain_reference_m", shear_displacement(s));
   LoadingLoop loop(run, "cyclic", reference);
-  loop.check_quasi_static(rate, "cyclic.strain_rate");
+  // The inertial mode's target is checked against the limit with the configuration.
+  if (!rate.inertial) loop.check_quasi_static(rate.max_rate_per_s, "cyclic.strain_rate");
 
   int direction = +1;     // first loading towards positive gamma
   int64_t completed = 0;  // full cycles: +amp, -amp, back to loading positive
@@ -37,11 +41,15 @@ void cyclic(StageRun& run) {
   nlohmann::json reversals = nlohmann::json::array();
   int64_t strain_limited = 0;  // half-cycles ended by cyclic.max_strain
   bool stopped_at_strain_limit = false;
-  set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate}, true);
+  bool stopped_at_liquefaction = false;
+  // The inertial mode sets its first rate from the first sample, after the first forces.
+  if (!rate.inertial)
+    set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate.max_rate_per_s}, true);
   const uint64_t check_interval = 10;
   bool done = false;
   while (!done) {
     loop.compute_forces();
+    loop.adapt_shear_rate(rate, direction);
     if (loop.steps() % check_interval == 0) {
       const StressState st = stress_state(s);
       const double gamma = loop.strain();
@@ -51,7 +59,13 @@ void cyclic(StageRun& run) {
       // A liquefied specimen may flow far before tau recovers: like the double-amplitude limit
       // of a laboratory test, cyclic.max_strain ends a half-cycle as the amplitude would.
       const bool strain_limit = gamma * direction >= max_strain;
-      if (unloading_to_zero) {
+      if (stop_at_liquefaction && liquefaction_cycle >= 0) {
+        // Where a study needs only the cycles to liquefaction, the rest would be wasted time.
+        stopped_at_liquefaction = true;
+        loop.sample();
+        set_rates(s, BoundaryRates{}, true);
+        done = true;
+      } else if (unloading_to_zero) {
         if (st.tau >= 0.0 || strain_limit) {
           if (strain_limit) stopped_at_strain_limit = true;
           loop.sample();
@@ -71,7 +85,8 @@ void cyclic(StageRun& run) {
         loop.sample();
         direction = -direction;
         if (completed >= cycles) unloading_to_zero = true;
-        set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate}, true);
+        const double new_rate = loop.controlled_shear_rate(rate, loop.last().p);
+        set_rates(s, BoundaryRates{Vec3::Zero(), direction * new_rate}, true);
       }
       char detail[200];
       std::snprintf(detail, sizeof detail,
@@ -93,6 +108,8 @@ void cyclic(StageRun& run) {
                  {"reversals", reversals},
                  {"strain_limited_half_cycles", strain_limited},
                  {"final_unloading_stopped_at_strain_limit", stopped_at_strain_limit},
+                 {"stopped_at_liquefaction", stopped_at_liquefaction},
+                 {"rate_mode", rate.inertial ? "inertial" : "fixed"},
                  {"p_end", loop.last().p}};
 }
 

@@ -1,6 +1,7 @@
 // dem-shear: constant-volume simple shear, either on to a target strain of the cyclic
 // stage's convention (--to-strain G, the branches [b]-[e]) or monotonically from the start of
-// the stage to +-monotonic.max_strain (--monotonic + or -).
+// the stage to +-monotonic.max_strain (--monotonic + or -). The rate follows the section's
+// rate_mode (monotonic, or cyclic for the branches): fixed, or set from p' at every sample.
 #include <cmath>
 #include <cstdio>
 
@@ -17,28 +18,33 @@ void shear(StageRun& run) {
   apply_numerics(run);
   const nlohmann::json ctl = run.extras.controller;
   const bool monotonic = run.arguments.contains("monotonic");
-  double reference, target, rate;
+  double reference, target;
   std::string series_name;
+  // The branches (--to-strain) continue the cyclic loading, so they shear as it does.
+  const std::string section = monotonic ? "monotonic" : "cyclic";
+  const ShearRateControl rate = shear_rate_control(run.config, section);
   if (monotonic) {
     const std::string sign = run.arguments["monotonic"];
     reference = shear_displacement(s);  // strain counted from the start of the stage
     target = (sign == "+" ? 1.0 : -1.0) * number_at(run.config, "monotonic.max_strain");
-    rate = number_at(run.config, "monotonic.strain_rate");
     series_name = std::string("monotonic_") + (sign == "+" ? "pos" : "neg");
   } else {
     reference = ctl.value("strain_reference_m", shear_displacement(s));
     target = run.arguments["to_strain"].get<double>();
-    rate = number_at(run.config, "cyclic.strain_rate");
     series_name = "shear_to_" + std::to_string(target);
   }
   LoadingLoop loop(run, series_name, reference);
-  loop.check_quasi_static(rate, monotonic ? "monotonic.strain_rate" : "cyclic.strain_rate");
+  // The inertial mode's target is checked against the limit with the configuration.
+  if (!rate.inertial) loop.check_quasi_static(rate.max_rate_per_s, section + ".strain_rate");
   const double start = loop.strain();
   const int direction = target >= start ? +1 : -1;
-  set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate}, true);
+  // The inertial mode sets its first rate from the first sample, after the first forces.
+  if (!rate.inertial)
+    set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate.max_rate_per_s}, true);
   bool done = std::abs(target - start) == 0.0;
   while (!done) {
     loop.compute_forces();
+    loop.adapt_shear_rate(rate, direction);
     const double gamma = loop.strain();
     if ((target - gamma) * direction <= 0.0) {
       loop.sample();
@@ -60,7 +66,8 @@ void shear(StageRun& run) {
   run.summary = {{"strain_start", start},
                  {"strain_end", loop.strain()},
                  {"p_end", loop.last().p},
-                 {"tau_end", loop.last().tau}};
+                 {"tau_end", loop.last().tau},
+                 {"rate_mode", rate.inertial ? "inertial" : "fixed"}};
 }
 
 }  // namespace

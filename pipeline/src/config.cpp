@@ -341,6 +341,28 @@ void add_consolidation_section(Schema& s, const std::string& section, const std:
       .default_to(json::array({50000.0, 100000.0}));
 }
 
+// The shear-rate control of a constant-volume shear section (monotonic, cyclic), read by
+// shear_rate_control() in loading_loop.cpp.
+void add_rate_control_keys(Schema& s, const std::string& section) {
+  s.add(section + ".rate_mode", ValueType::string,
+        "how the shear rate is set (text): 'fixed' at strain_rate; 'inertial' every "
+        "numerics.sample_interval steps from the sampled p' so that the inertial number "
+        "I = rate d sqrt(rho/max(p', rate_floor_pressure)) (d the mean grain diameter, rho the "
+        "scaled density) stays at target_inertial_number, never above strain_rate")
+      .one_of({"fixed", "inertial"})
+      .default_to("fixed");
+  s.add(section + ".target_inertial_number", ValueType::number,
+        "inertial number kept by rate_mode 'inertial'; at most numerics.max_inertial_number "
+        "(dimensionless)")
+      .greater_than(0)
+      .default_to(1e-4);
+  s.add(section + ".rate_floor_pressure", ValueType::number,
+        "floor on p' in rate_mode 'inertial': below it the rate stays at the rate for this p', "
+        "so a liquefied specimen is still sheared (Pa)")
+      .greater_than(0)
+      .default_to(1e3);
+}
+
 // Branch names end up in file names (recon_<name>.h5), so they are kept to a safe alphabet.
 bool is_file_name_safe(const std::string& name) {
   if (name.empty()) return false;
@@ -439,6 +461,17 @@ Schema build_experiment_schema() {
       .greater_than(0)
       .at_most(1)
       .default_to(0.5);
+  s.add("numerics.max_energy_creation", ValueType::number,
+        "guard: a run fails when kinetic + strain energy exceeds its start + boundary work - "
+        "dissipation by more than this fraction of max(start + |boundary work|, strain "
+        "energy) (dimensionless)")
+      .greater_than(0)
+      .default_to(0.5);
+  s.add("numerics.guard_interval", ValueType::integer,
+        "steps between two stability checks; the last step of a stage is always checked "
+        "(steps)")
+      .at_least(1)
+      .default_to(100);
   s.add("numerics.seed", ValueType::integer, "seed of the random generator (integer)")
       .at_least(0)
       .default_to(1);
@@ -515,6 +548,11 @@ Schema build_experiment_schema() {
         "double-amplitude limit of a laboratory test (fraction)")
       .greater_than(0)
       .default_to(0.2);
+  s.add("cyclic.stop_at_liquefaction", ValueType::boolean,
+        "end the stage at initial liquefaction, the first check with p' < 0.05 p0, instead of "
+        "after the cycles (true or false)")
+      .default_to(false);
+  add_rate_control_keys(s, "cyclic");
 
   s.add("branches", ValueType::object,
         "states a..e: shear from the cyclic end state to each residual strain (dem-shear)");
@@ -537,6 +575,7 @@ Schema build_experiment_schema() {
         "shear strain |gamma_zx| at which the test ends (fraction)")
       .greater_than(0)
       .default_to(0.1);
+  add_rate_control_keys(s, "monotonic");
 
   s.add("run", ValueType::object, "free dynamics (dem-run)");
   s.add("run.steps", ValueType::integer, "steps when --steps is not given (steps)")
@@ -549,6 +588,20 @@ Schema build_experiment_schema() {
       return "key 'numerics.dt_factor' = " + format_number(factor) +
              " exceeds the critical time step estimate (1); set 'numerics.force_dt' = true to "
              "allow it";
+    return std::nullopt;
+  });
+  // The inertial mode's rate is judged by its target, not by check_quasi_static's strain_rate
+  // (only a cap there), so the quasi-static limit is checked here.
+  s.add_rule([](const json& r) -> std::optional<std::string> {
+    const double limit = r["numerics"]["max_inertial_number"].get<double>();
+    for (const char* section : {"cyclic", "monotonic"}) {
+      const json& sec = r[section];
+      const double target = sec["target_inertial_number"].get<double>();
+      if (sec["rate_mode"].get<std::string>() == "inertial" && target > limit)
+        return std::string("key '") + section +
+               ".target_inertial_number' = " + format_number(target) +
+               " exceeds 'numerics.max_inertial_number' = " + format_number(limit);
+    }
     return std::nullopt;
   });
   s.add_rule([](const json& r) -> std::optional<std::string> {

@@ -21,7 +21,9 @@ LoadingLoop::LoadingLoop(StageRun& run, std::string series_name, double strain_r
       strain_reference_(strain_reference),
       mean_diameter_(dem::mean_grain_diameter(run.system.particles)),
       density_(run.system.material.density * run.system.numerics.mass_scale),
-      max_inertial_(number_at(run.config, "numerics.max_inertial_number")) {}
+      max_inertial_(number_at(run.config, "numerics.max_inertial_number")),
+      limits_(guard_limits(run.config)),
+      guard_interval_(static_cast<uint64_t>(integer_at(run.config, "numerics.guard_interval"))) {}
 
 double LoadingLoop::strain() const {
   return dem::shear_strain(run_.system, strain_reference_);
@@ -70,9 +72,22 @@ const dem::Measurements& LoadingLoop::sample() {
   return m;
 }
 
+void LoadingLoop::check_stability() {
+  if (!baseline_) baseline_ = dem::energy_baseline(run_.system);
+  if (auto trip = dem::check_stability(run_.system, limits_, *baseline_)) fail(std::move(*trip));
+}
+
+void LoadingLoop::fail(dem::GuardTrip trip) {
+  run_.extras.series.push_back(recorder_.series());
+  throw GuardTripped(std::move(trip));
+}
+
 void LoadingLoop::compute_forces() {
   run_.system.compute_forces();
   sampled_this_step_ = false;
+  // Before sampling, so that no sample is taken of a state that has blown up.
+  if (!baseline_) baseline_ = dem::energy_baseline(run_.system);
+  if (steps_ % guard_interval_ == 0) check_stability();
   if (since_sample_ == 0 && steps_ == 0) {
     sample();
   } else if (since_sample_ >= sample_interval_) {
@@ -89,8 +104,37 @@ void LoadingLoop::advance() {
 
 void LoadingLoop::finish() {
   // No force evaluation here: it would advance the incremental contact springs without a
-  // step and break restart exactness. Protocols sample at their stopping step instead.
+  // step and break restart exactness. Protocols sample at their stopping step instead. The
+  // forces are those of the last step, the positions one step on: the check judges exactly
+  // the state to be written.
+  check_stability();
   run_.extras.series.push_back(recorder_.series());
+}
+
+ShearRateControl shear_rate_control(const nlohmann::json& config, const std::string& section) {
+  ShearRateControl c;
+  c.inertial = string_at(config, section + ".rate_mode") == "inertial";
+  c.max_rate_per_s = number_at(config, section + ".strain_rate");
+  c.target_inertial = number_at(config, section + ".target_inertial_number");
+  c.floor_pressure_pa = number_at(config, section + ".rate_floor_pressure");
+  return c;
+}
+
+double LoadingLoop::controlled_shear_rate(const ShearRateControl& control, double p) const {
+  if (!control.inertial) return control.max_rate_per_s;
+  // A liquefied specimen (p' -> 0) would otherwise ask for an unbounded slow-down.
+  const double p_used = std::max(p, control.floor_pressure_pa);
+  const double rate = control.target_inertial / (mean_diameter_ * std::sqrt(density_ / p_used));
+  return std::min(rate, control.max_rate_per_s);
+}
+
+bool LoadingLoop::adapt_shear_rate(const ShearRateControl& control, int direction) {
+  if (!control.inertial || !sampled_this_step_) return false;
+  const BoundaryRates now = current_rates(run_.system);
+  // Only the shear changes: the normal rates are the stage's own (zero at constant volume).
+  set_rates(run_.system,
+            BoundaryRates{now.normal, direction * controlled_shear_rate(control, last().p)}, true);
+  return true;
 }
 
 }  // namespace dem::pipeline

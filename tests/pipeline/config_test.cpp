@@ -401,7 +401,8 @@ json full_config() {
                  "beta_n": 0.2, "beta_s": 0.3, "dashpot_mode": 3},
     "numerics": {"dt_factor": 1.5, "force_dt": true, "density_scaling": 10.0,
                  "max_inertial_number": 2e-3, "skin_fraction": 0.2, "sample_interval": 50,
-                 "threads": 4, "max_overlap_fraction": 0.25, "seed": 42},
+                 "threads": 4, "max_overlap_fraction": 0.25, "seed": 42,
+                 "max_energy_creation": 0.25, "guard_interval": 10},
     "specimen": {"n_grains": 2000, "diameters": [1e-4, 2e-4, 3e-4],
                  "mass_fractions": [0.25, 0.25, 0.5], "void_ratio": 0.8, "aspect": 2.0,
                  "generation_mu": 0.1, "generation_mu_r": 0.05, "generation_pressure": 1e4, "relax_steps": 20000,
@@ -412,9 +413,12 @@ json full_config() {
     "reconsolidation": {"p_target": 3e5, "tolerance": 2e-2, "max_strain_rate": 0.25,
                         "gain": 1.0, "unbalanced_ratio": 2e-3, "hold_steps": 0,
                         "max_steps": 1, "record_pressures": []},
-    "cyclic": {"csr": 0.1, "cycles": 3, "strain_rate": 5.0, "max_strain": 0.05},
+    "cyclic": {"csr": 0.1, "cycles": 3, "strain_rate": 5.0, "max_strain": 0.05,
+               "stop_at_liquefaction": true, "rate_mode": "inertial",
+               "target_inertial_number": 5e-5, "rate_floor_pressure": 2e3},
     "branches": {"residual_strains": [-0.01, 0.01], "names": ["neg", "pos"]},
-    "monotonic": {"strain_rate": 3.0, "max_strain": 0.3},
+    "monotonic": {"strain_rate": 3.0, "max_strain": 0.3, "rate_mode": "inertial",
+                  "target_inertial_number": 5e-5, "rate_floor_pressure": 2e3},
     "run": {"steps": 0}
   })");
 }

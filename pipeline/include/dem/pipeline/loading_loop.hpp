@@ -1,6 +1,8 @@
 #pragma once
-// The step loop shared by the loading stages: forces, sampling on sampling steps only, the
-// stage's control, then the leap-frog update. Sampling reads the state and never changes it.
+// The step loop shared by the loading stages: forces, stability checks and sampling on their
+// steps only, the stage's control, then the leap-frog update. Checks and sampling read the
+// state and never change it.
+#include <optional>
 #include <string>
 
 #include "dem/boundary_control.hpp"
@@ -10,21 +12,39 @@
 
 namespace dem::pipeline {
 
+// How a shear stage drives its boundary shear rate: the `rate_mode`, `strain_rate`,
+// `target_inertial_number` and `rate_floor_pressure` keys of its section (monotonic or cyclic).
+struct ShearRateControl {
+  bool inertial = false;           // false: always max_rate_per_s ("fixed")
+  double max_rate_per_s = 0.0;     // the section's strain_rate (1/s); a cap in the inertial mode
+  double target_inertial = 0.0;    // inertial number kept by the inertial mode (dimensionless)
+  double floor_pressure_pa = 0.0;  // p' below which the inertial mode stops slowing down (Pa)
+};
+// Reads `<section>.strain_rate`, `.rate_mode`, `.target_inertial_number` and
+// `.rate_floor_pressure` from a resolved configuration.
+ShearRateControl shear_rate_control(const nlohmann::json& config, const std::string& section);
+
 class LoadingLoop {
  public:
   // `strain_reference` is the boundary shear displacement (m) at which gamma_zx = 0.
   LoadingLoop(StageRun& run, std::string series_name, double strain_reference);
 
   dem::System& system() { return run_.system; }
-  // Forces at the current step; records a sample when one is due.
+  // Forces at the current step; checks the stability every numerics.guard_interval steps
+  // (throws GuardTripped) and records a sample when one is due.
   void compute_forces();
+  // Runs the stability checks now (forces must be current); throws GuardTripped on a trip.
+  void check_stability();
+  // Stops the stage: keeps the series so far for the diagnostic file, throws GuardTripped.
+  [[noreturn]] void fail(dem::GuardTrip trip);
   // Leap-frog update with whatever boundary rates the control has set.
   void advance();
   // Records a sample now (forces must be current).
   const dem::Measurements& sample();
   // Appends the series to the checkpoint's lineage. Protocols stop after compute_forces(),
   // sample(), advance(): the stored state then holds x_{n+1}, v_{n+1/2} and the contact
-  // history of step n, exactly what the next stage's first step expects.
+  // history of step n, exactly what the next stage's first step expects. Checks the state
+  // that will be written first (throws GuardTripped).
   void finish();
 
   double strain() const;                     // gamma_zx relative to the reference
@@ -34,6 +54,16 @@ class LoadingLoop {
   // (the current p' if none is recorded) exceeds numerics.max_inertial_number, naming the
   // key, both numbers and p'0.
   void check_quasi_static(double rate, const std::string& rate_key) const;
+  // Magnitude of the boundary shear rate (1/s) that `control` asks for at mean stress p (Pa):
+  // the fixed rate, or min(max rate, I_target / (d sqrt(rho / max(p, floor)))) with the same
+  // d and (scaled) rho as inertial_number(). A pure function of p and the state's grains.
+  double controlled_shear_rate(const ShearRateControl& control, double p) const;
+  // In the inertial mode, call right after compute_forces(): when that step took a scheduled
+  // sample, sets the boundary shear rate to direction x controlled_shear_rate(its p') through
+  // set_rates (affine), so the rate is a function of the sampled state only and a run split at
+  // a sampling step continues exactly. Returns whether it set a rate.
+  bool adapt_shear_rate(const ShearRateControl& control, int direction);
+  bool sampled_this_step() const { return sampled_this_step_; }
   const dem::Measurements& last() const { return recorder_.last(); }
   Progress& progress() { return progress_; }
   uint64_t steps() const { return steps_; }
@@ -50,6 +80,11 @@ class LoadingLoop {
   double density_;  // scaled density used in the inertial number
   double max_inertial_;
   bool sampled_this_step_ = false;
+  dem::GuardLimits limits_;
+  uint64_t guard_interval_;
+  // Taken at the first force evaluation: a restored checkpoint has no forces yet, and the
+  // strain and kinetic energy need them.
+  std::optional<dem::EnergyBaseline> baseline_;
 };
 
 // Mean stress p' and tau_zx from the Love stress (Pa).
