@@ -70,6 +70,8 @@ int main(int argc, char** argv) {
   bool json = false;
   double rate = 10.0, skin_fraction = 0.05;
   std::string features = "full";
+  std::string energy = "on";
+  double dt_factor = 0.0;
   app.add_option("--packing", packing, "packing CSV (shared/bench format)")->required();
   app.add_option("--steps", steps, "time steps per repeat")->check(CLI::PositiveNumber);
   app.add_option("--threads", threads, "OpenMP threads (0 = default)")
@@ -82,6 +84,12 @@ int main(int argc, char** argv) {
   app.add_option("--features", features,
                  "contact law: full | no-rolling | no-dashpots | plain (neither)")
       ->check(CLI::IsMember({"full", "no-rolling", "no-dashpots", "plain"}));
+  app.add_option("--energy", energy, "energy ledger (boundary work and dissipation): on | off")
+      ->check(CLI::IsMember({"on", "off"}));
+  app.add_option("--dt-factor", dt_factor,
+                 "time step as a fraction of the critical estimate (default: the shared "
+                 "benchmark's dt = 0.2 sqrt(m_min/k_n))")
+      ->check(CLI::NonNegativeNumber);
   app.add_flag("--json", json, "print one JSON object instead of text");
   CLI11_PARSE(app, argc, argv);
 
@@ -99,8 +107,16 @@ int main(int argc, char** argv) {
     double r_min = 1e300;
     for (double r : loaded.particles.radius) r_min = std::min(r_min, r);
     const double m_min = dem::sphere_mass(r_min, material.density);
-    loaded.numerics.dt = 0.2 * std::sqrt(m_min / material.kn);
     loaded.numerics.skin = skin_fraction * dem::mean_grain_diameter(loaded.particles);
+    loaded.numerics.track_energy = energy == "on";
+    const double critical = dem::critical_time_step(loaded);
+    loaded.numerics.dt =
+        dt_factor > 0.0 ? dt_factor * critical : 0.2 * std::sqrt(m_min / material.kn);
+    if (loaded.numerics.dt > critical)
+      std::fprintf(stderr,
+                   "dem-bench: note: dt = %.4g s is %.3f x the critical estimate %.4g s; the "
+                   "timing holds, the dynamics may not be stable\n",
+                   loaded.numerics.dt, loaded.numerics.dt / critical, critical);
 
     std::vector<double> per_particle, per_contact, walls;
     double contacts = 0;
@@ -132,16 +148,19 @@ int main(int argc, char** argv) {
                             {"wall_s", median(walls)},
                             {"rebuilds", rebuilds},
                             {"dt_s", loaded.numerics.dt},
+                            {"critical_dt_s", critical},
+                            {"energy_ledger", loaded.numerics.track_energy},
                             {"skin_m", loaded.numerics.skin},
                             {"threads", threads}};
       std::cout << out.dump(2) << "\n";
     } else {
       std::printf(
           "%s: %zu particles, %.0f contacts (mean), %llu steps x %d repeats, %d threads, "
-          "features %s, %llu rebuilds\n",
+          "features %s, energy ledger %s, %llu rebuilds, dt %.4g s (%.3f x critical)\n",
           packing.c_str(), loaded.particles.size(), contacts,
           static_cast<unsigned long long>(steps), repeats, threads, features.c_str(),
-          static_cast<unsigned long long>(rebuilds));
+          energy.c_str(), static_cast<unsigned long long>(rebuilds), loaded.numerics.dt,
+          loaded.numerics.dt / critical);
       std::printf("  ns per particle-step: %.1f (min %.1f, max %.1f)\n", median(per_particle),
                   *pp_min, *pp_max);
       std::printf("  ns per contact-step:  %.1f (min %.1f, max %.1f)\n", median(per_contact),

@@ -1,5 +1,8 @@
 #include "dem/pipeline/series_recorder.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 namespace dem::pipeline {
 
 const std::vector<std::string>& series_columns() {
@@ -31,13 +34,31 @@ const std::vector<std::string>& series_columns() {
                                                    "shear_rate",
                                                    "max_overlap_ratio",
                                                    "unbalanced_ratio",
-                                                   "contacts"};
+                                                   "contacts",
+                                                   "boundary_work",
+                                                   "slip_heat",
+                                                   "rolling_heat",
+                                                   "damping_heat",
+                                                   "energy_closure"};
   return columns;
 }
 
 SeriesRecorder::SeriesRecorder(std::string stage_name) {
   series_.name = std::move(stage_name);
   series_.columns = series_columns();
+}
+
+double SeriesRecorder::energy_closure(const dem::System& s, const dem::Measurements& m) {
+  const double mechanical = m.kinetic_energy + m.strain_energy;
+  if (!has_start_) {
+    start_mechanical_ = mechanical;
+    start_ledger_ = s.energy;
+    has_start_ = true;
+  }
+  const double work = s.energy.boundary_work - start_ledger_.boundary_work;
+  const double heat = s.energy.dissipated() - start_ledger_.dissipated();
+  const double scale = std::max({std::abs(work), start_mechanical_, 1e-300});
+  return (mechanical - start_mechanical_ + heat - work) / scale;
 }
 
 const dem::Measurements& SeriesRecorder::record(const dem::System& s, const SampleContext& c) {
@@ -71,7 +92,12 @@ const dem::Measurements& SeriesRecorder::record(const dem::System& s, const Samp
                           c.shear_rate,
                           m.max_overlap_ratio,
                           m.mean_unbalanced_ratio,
-                          static_cast<double>(m.grain_contacts)});
+                          static_cast<double>(m.grain_contacts),
+                          s.energy.boundary_work,
+                          s.energy.slip,
+                          s.energy.rolling_slip,
+                          s.energy.damping,
+                          energy_closure(s, m)});
   return last_;
 }
 

@@ -42,6 +42,7 @@ TEST(Determinism, OneAndTwoThreadsGiveIdenticalBits) {
   EXPECT_TRUE(same_bits(one.particles.force, two.particles.force));
   EXPECT_TRUE(same_bits(one.pairs.p1, two.pairs.p1));
   EXPECT_TRUE(same_bits(one.pairs.p2, two.pairs.p2));
+  EXPECT_EQ(std::memcmp(&one.energy, &two.energy, sizeof(EnergyLedger)), 0);
   const auto a = one.stored_contacts(), b = two.stored_contacts();
   ASSERT_EQ(a.size(), b.size());
   for (size_t c = 0; c < a.size(); ++c) {

@@ -10,7 +10,10 @@
 namespace dem::pipeline {
 
 // Column names, units in the README: step, time (s), strain_zx (-), stresses (Pa,
-// compression-positive), energies (J), rates (1/s).
+// compression-positive), energies (J), rates (1/s). The energy ledger columns (boundary work,
+// slip, rolling and damping heat, J) are cumulative since the scene was made; energy_closure is
+// (change of kinetic + strain energy + heat - boundary work) since the stage's first sample,
+// over max(|boundary work|, energy at the first sample): > 0 means energy created.
 const std::vector<std::string>& series_columns();
 
 struct SampleContext {
@@ -28,8 +31,13 @@ class SeriesRecorder {
   const dem::Measurements& last() const { return last_; }
 
  private:
+  double energy_closure(const dem::System& s, const dem::Measurements& m);
+
   CheckpointExtras::Series series_;
   dem::Measurements last_;
+  bool has_start_ = false;
+  double start_mechanical_ = 0.0;  // J
+  dem::EnergyLedger start_ledger_;
 };
 
 }  // namespace dem::pipeline

@@ -1,0 +1,103 @@
+// The energy ledger closes: boundary work = change of kinetic + strain energy + heat from the
+// sliders and dashpots, to the integration error. Oracle: the balance of a conservative
+// integrator holds to O(dt) per step; we allow 2e-3 of the work over thousands of steps.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "dem/measure.hpp"
+#include "scene_helpers.hpp"
+
+namespace dem {
+namespace {
+
+struct Balance {
+  double work, heat, mechanical_change;
+  double closure() const { return mechanical_change + heat - work; }
+};
+
+Balance run_and_balance(System& s, int steps) {
+  s.compute_forces();
+  const Measurements m0 = measure(s);
+  const EnergyLedger e0 = s.energy;
+  for (int k = 0; k < steps; ++k) {
+    s.advance();
+    s.compute_forces();
+  }
+  const Measurements m = measure(s);
+  return {s.energy.boundary_work - e0.boundary_work, s.energy.dissipated() - e0.dissipated(),
+          m.kinetic_energy + m.strain_energy - m0.kinetic_energy - m0.strain_energy};
+}
+
+// 0.8 x the critical estimate of the damped N4000 packing: stable (the shared benchmark's dt,
+// 1.04 x the estimate, is not for the rotational mode of this law).
+constexpr double stable_dt = 0.8 * 7.27683e-08;
+
+TEST(EnergyBalance, LeesEdwardsShearClosesToTheWork) {
+  System s = test::sheared_bench_packing(10.0, stable_dt);
+  const Balance b = run_and_balance(s, 2000);
+  EXPECT_GT(b.work, 0.0);
+  EXPECT_GT(s.energy.slip, 0.0);
+  EXPECT_GT(s.energy.rolling_slip, 0.0);
+  EXPECT_GT(s.energy.damping, 0.0);
+  EXPECT_LT(std::abs(b.closure()), 2e-3 * b.work)
+      << "work " << b.work << " heat " << b.heat << " mechanical change " << b.mechanical_change;
+}
+
+TEST(EnergyBalance, ReversedShearStillDoesPositiveWork) {
+  System s = test::sheared_bench_packing(-10.0, stable_dt);
+  const Balance b = run_and_balance(s, 2000);
+  EXPECT_GT(b.work, 0.0);
+  EXPECT_LT(std::abs(b.closure()), 2e-3 * b.work);
+}
+
+TEST(EnergyBalance, IsotropicCompressionThroughTheCellClosesToTheWork) {
+  Material m;
+  System s = test::load_bench_packing(test::bench_path("packing_N4000.csv"), m);
+  s.numerics.skin = 1e-5;
+  s.numerics.dt = stable_dt;
+  const double rate = -5.0;  // 1/s per axis
+  s.cell.strain_rate = Vec3::Constant(rate);
+  s.initialize();
+  s.add_affine_velocity(Vec3::Constant(rate), 0.0);
+  const Balance b = run_and_balance(s, 2000);
+  EXPECT_GT(b.work, 0.0);
+  EXPECT_LT(std::abs(b.closure()), 2e-3 * b.work)
+      << "work " << b.work << " heat " << b.heat << " mechanical change " << b.mechanical_change;
+}
+
+TEST(EnergyBalance, UndampedFrictionlessWallSqueezeStoresTheWork) {
+  // A grain between two single-pebble walls, the top one pressing down at constant speed: with
+  // no dashpots and no friction all the wall work ends up as strain and kinetic energy.
+  Material m = test::undamped();
+  m.mu = 0.0;
+  m.mu_r = 0.0;
+  System s;
+  s.material = m;
+  s.cell.periodic = {true, true, false};
+  s.cell.lengths = Vec3(6e-4, 6e-4, 1e-3);
+  const double rp = 9e-5, rg = 1e-4;
+  const Vec3 centre(3e-4, 3e-4, 5e-4);
+  const size_t bottom = s.particles.add(0, Kind::wall, rp, m.density, centre - Vec3(0, 0, rp + rg));
+  const size_t top = s.particles.add(1, Kind::wall, rp, m.density, centre + Vec3(0, 0, rp + rg));
+  s.particles.add(2, Kind::grain, rg, m.density, centre);
+  Wall wb, wt;
+  wb.pebbles = {static_cast<uint32_t>(bottom)};
+  wt.pebbles = {static_cast<uint32_t>(top)};
+  wb.z = s.particles.x[bottom].z();
+  wt.z = s.particles.x[top].z();
+  wb.pebble_radius = wt.pebble_radius = rp;
+  wt.velocity = Vec3(0, 0, -1e-3);
+  s.walls.list = {wb, wt};
+  s.numerics.dt = 1e-8;
+  s.numerics.skin = 1e-6;
+  s.initialize();
+  const Balance b = run_and_balance(s, 20000);  // 0.2 ms at 1 mm/s: 2e-7 m of squeeze
+  EXPECT_GT(b.work, 0.0);
+  EXPECT_EQ(b.heat, 0.0);
+  EXPECT_LT(std::abs(b.closure()), 2e-3 * b.work)
+      << "work " << b.work << " mechanical change " << b.mechanical_change;
+}
+
+}  // namespace
+}  // namespace dem
