@@ -1,6 +1,7 @@
 #include "dem/pipeline/atomic_file.hpp"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -67,6 +68,29 @@ void sync_directory_of(const std::string& path) {
     raise_errno("cannot sync directory", directory, errno);
 }
 
+// Removes the temporaries "<path>.tmp.<pid>" that writers killed mid-write (SIGKILL, OOM killer)
+// left behind: their process is gone, so no rename will ever pick them up, and each would
+// otherwise stay as large as a checkpoint. One whose process may still run (kill() says it
+// exists, or that we may not signal it) belongs to another writer and is left alone. Best
+// effort: nothing here may fail the write itself.
+void remove_stale_temporaries(const std::string& path) {
+  namespace fs = std::filesystem;
+  const fs::path target(path);
+  const fs::path directory = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  const std::string prefix = target.filename().string() + ".tmp.";
+  std::error_code ec;
+  for (fs::directory_iterator it(directory, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::string digits = name.substr(prefix.size());
+    // pid_t is 32-bit; more than 9 digits is no temporary of ours.
+    if (digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+    const pid_t pid = static_cast<pid_t>(std::stol(digits));
+    if (pid <= 0 || pid == ::getpid()) continue;
+    if (::kill(pid, 0) != 0 && errno == ESRCH) ::unlink(it->path().c_str());
+  }
+}
+
 }  // namespace
 
 std::string temporary_path_for(const std::string& path) {
@@ -79,6 +103,7 @@ void write_atomically(const std::string& path,
   const std::string temporary = temporary_path_for(path);
   // A leftover from an earlier process that had our pid and crashed: not ours to keep.
   ::unlink(temporary.c_str());
+  remove_stale_temporaries(path);
   try {
     writer(temporary);
     if (::access(temporary.c_str(), F_OK) != 0)

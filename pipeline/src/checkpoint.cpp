@@ -2,6 +2,7 @@
 
 #include "dem/pipeline/clock.hpp"
 
+#include <bit>
 #include <ctime>
 #include <exception>
 #include <new>
@@ -10,6 +11,7 @@
 #include "dem/pipeline/atomic_file.hpp"
 #include "dem/pipeline/build_info.hpp"
 #include "dem/pipeline/hdf5_file.hpp"
+#include "dem/pipeline/sha256.hpp"
 #include "dem/pipeline/state_hash.hpp"
 
 namespace dem::pipeline {
@@ -37,6 +39,53 @@ nlohmann::json parse_json(const std::string& text, const std::string& label,
   } catch (const std::exception& e) {
     throw std::runtime_error(label + ": " + object + ": not valid JSON: " + e.what());
   }
+}
+
+// SHA-256 over everything a checkpoint carries besides the state: the state hash does not cover
+// it, and HDF5 checksums only metadata, not the raw data of the text and series datasets, so a
+// flipped byte in a series value or in a provenance event would otherwise load silently. Fed
+// the texts exactly as stored (not re-serialised JSON) and the series values row by row, in a
+// byte order fixed here; every text and list starts with its length.
+class ExtrasDigest {
+ public:
+  ExtrasDigest() { text("dem.checkpoint_extras.v1"); }
+  void text(std::string_view value) {
+    u64(value.size());
+    hash_.update(value);
+  }
+  void u64(uint64_t value) {
+    unsigned char bytes[8];
+    for (int b = 0; b < 8; ++b) bytes[b] = static_cast<unsigned char>(value >> (8 * b));
+    hash_.update(bytes, sizeof bytes);
+  }
+  void f64(double value) { u64(std::bit_cast<uint64_t>(value)); }
+  std::string hex_digest() const { return hash_.hex_digest(); }
+
+ private:
+  Sha256 hash_;
+};
+
+// The fields in the order both the writer and the reader feed them; the series values follow
+// through f64(), row-major.
+void digest_head(ExtrasDigest& d, const std::string& experiment, const std::string& kind,
+                 const std::string& controller_text, const std::vector<std::string>& event_texts,
+                 const std::string& model_text, uint64_t rebuild_count, size_t series_count) {
+  d.text(experiment);
+  d.text(kind);
+  d.text(controller_text);
+  d.u64(event_texts.size());
+  for (const std::string& event : event_texts) d.text(event);
+  d.text(model_text);
+  d.u64(rebuild_count);
+  d.u64(series_count);
+}
+
+void digest_series_head(ExtrasDigest& d, const std::string& name, const std::string& columns,
+                        size_t rows, size_t cols) {
+  d.text(name);
+  d.text(columns);
+  d.u64(rows);
+  d.u64(cols);
 }
 
 // --- Writing -------------------------------------------------------------------------------------
@@ -117,14 +166,15 @@ void write_cell(File& f, const std::string& group, const Cell& cell) {
 }
 
 void write_contents(File& f, const System& system, const std::vector<StoredContact>& contacts,
-                    const std::string& hash, const CheckpointExtras& extras,
-                    const std::vector<std::string>& event_texts, const std::string& controller_text,
-                    const std::string& model_text) {
+                    const std::string& hash, const std::string& extras_hash,
+                    const CheckpointExtras& extras, const std::vector<std::string>& event_texts,
+                    const std::string& controller_text, const std::string& model_text) {
   f.create_group("/meta");
   f.set_int64_attribute("/meta", "format_version", checkpoint_format_version);
   f.set_string_attribute("/meta", "engine_version", engine_version());
   f.set_string_attribute("/meta", "created_utc", utc_now());
   f.set_string_attribute("/meta", "state_hash", hash);
+  f.set_string_attribute("/meta", "extras_hash", extras_hash);
   f.set_string_attribute("/meta", "experiment", extras.experiment);
   f.set_string_attribute("/meta", "kind", extras.kind);
 
@@ -377,9 +427,11 @@ std::vector<std::string> split_columns(const std::string& joined) {
   return columns;
 }
 
-std::vector<CheckpointExtras::Series> read_series(const File& f) {
+// Reads the series and feeds them to `digest` in index order, as the writer did.
+std::vector<CheckpointExtras::Series> read_series(const File& f, ExtrasDigest& digest) {
   const size_t count = read_count(f, "/series");
   std::vector<CheckpointExtras::Series> series(count);
+  std::vector<std::string> column_texts(count);
   std::vector<bool> seen(count, false);
   for (const std::string& link : f.children("/series")) {
     // "<k>_<name>": k orders the series (names sort "10_" before "2_", so parse it).
@@ -395,7 +447,8 @@ std::vector<CheckpointExtras::Series> read_series(const File& f) {
     seen[k] = true;
     CheckpointExtras::Series& s = series[k];
     s.name = f.string_attribute(path, "name");
-    s.columns = split_columns(f.string_attribute(path, "columns"));
+    column_texts[k] = f.string_attribute(path, "columns");
+    s.columns = split_columns(column_texts[k]);
     const hdf5::DoubleMatrix table = f.read_matrix(path);
     if (table.cols != s.columns.size())
       raise(f, "dataset " + path,
@@ -405,6 +458,12 @@ std::vector<CheckpointExtras::Series> read_series(const File& f) {
     for (size_t r = 0; r < table.rows; ++r)
       s.rows[r].assign(table.values.begin() + static_cast<std::ptrdiff_t>(r * table.cols),
                        table.values.begin() + static_cast<std::ptrdiff_t>((r + 1) * table.cols));
+  }
+  for (size_t k = 0; k < count; ++k) {
+    const CheckpointExtras::Series& s = series[k];
+    digest_series_head(digest, s.name, column_texts[k], s.rows.size(), s.columns.size());
+    for (const std::vector<double>& row : s.rows)
+      for (double value : row) digest.f64(value);
   }
   return series;
 }
@@ -433,14 +492,33 @@ LoadedCheckpoint read_and_verify(const std::string& path) {
   read_walls(f, system);
   read_numerics_and_material(f, system);
 
-  extras.controller =
-      parse_json(f.read_string("/cell/controller"), path, "dataset /cell/controller");
+  // Files written before the extras hash existed have none; damage cannot remove it (the
+  // attributes live in checksummed object headers), only deliberate editing can.
+  const bool has_extras_hash = f.has_attribute("/meta", "extras_hash");
+  const std::string stored_extras_hash =
+      has_extras_hash ? f.string_attribute("/meta", "extras_hash") : std::string();
+  const std::string controller_text = f.read_string("/cell/controller");
   const std::vector<std::string> event_texts = f.read_strings("/provenance");
+  const std::string model_text = f.read_string("/model");
+  const size_t series_count = read_count(f, "/series");
+  ExtrasDigest digest;
+  digest_head(digest, extras.experiment, extras.kind, controller_text, event_texts, model_text,
+              system.rebuild_count, series_count);
+  extras.series = read_series(f, digest);
+  // Checked before the texts are parsed: damage is reported as damage, not as bad JSON.
+  if (has_extras_hash) {
+    const std::string content_extras_hash = digest.hex_digest();
+    if (content_extras_hash != stored_extras_hash)
+      throw std::runtime_error(path + ": stored extras hash " + stored_extras_hash +
+                               " does not match its series, provenance, controller and model " +
+                               "(which hash to " + content_extras_hash +
+                               "): the file was altered or damaged after it was written");
+  }
+  extras.controller = parse_json(controller_text, path, "dataset /cell/controller");
   for (size_t e = 0; e < event_texts.size(); ++e)
     extras.events.push_back(
         parse_json(event_texts[e], path, "dataset /provenance, event " + std::to_string(e)));
-  extras.series = read_series(f);
-  extras.model = parse_json(f.read_string("/model"), path, "dataset /model");
+  extras.model = parse_json(model_text, path, "dataset /model");
 
   // The content first: a file altered after writing is reported as such, not as whatever
   // inconsistency the alteration would cause on restoring.
@@ -478,9 +556,19 @@ void write_checkpoint(const std::string& path, const System& system,
 
   const std::vector<StoredContact> contacts = system.stored_contacts();
   const std::string hash = state_hash(system, contacts);
+  ExtrasDigest digest;
+  digest_head(digest, extras.experiment, extras.kind, controller_text, event_texts, model_text,
+              system.rebuild_count, extras.series.size());
+  for (const CheckpointExtras::Series& s : extras.series) {
+    digest_series_head(digest, s.name, join_columns(s.columns), s.rows.size(), s.columns.size());
+    for (const std::vector<double>& row : s.rows)
+      for (double value : row) digest.f64(value);
+  }
+  const std::string extras_hash = digest.hex_digest();
   write_atomically(path, [&](const std::string& temporary) {
     File f = File::create(temporary, path);
-    write_contents(f, system, contacts, hash, extras, event_texts, controller_text, model_text);
+    write_contents(f, system, contacts, hash, extras_hash, extras, event_texts, controller_text,
+                   model_text);
     f.close();
   });
 }

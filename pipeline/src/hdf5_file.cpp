@@ -1,7 +1,9 @@
 #include "dem/pipeline/hdf5_file.hpp"
 
+#include <fcntl.h>
 #include <hdf5.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -52,6 +54,15 @@ std::string hdf5_reason() {
         return 0;
       },
       &reason);
+  // A failed system call is described with a dozen fields (time, buffer address, byte counts);
+  // the system's own reason is what the user needs.
+  const std::string marker = "error message = '";
+  const size_t at = reason.find(marker);
+  if (at != std::string::npos) {
+    const size_t start = at + marker.size();
+    const size_t end = reason.find('\'', start);
+    reason = reason.substr(start, end == std::string::npos ? std::string::npos : end - start);
+  }
   return reason;
 }
 
@@ -361,6 +372,63 @@ std::string attribute_object(const std::string& object, const std::string& name)
   return "attribute " + name + " of " + object;
 }
 
+// Bob Jenkins' lookup3 hashlittle(), the checksum of HDF5 metadata (H5_checksum_lookup3, which
+// the library does not export).
+uint32_t lookup3(const unsigned char* k, size_t length, uint32_t initval) {
+  const auto rot = [](uint32_t x, int bits) { return (x << bits) | (x >> (32 - bits)); };
+  const auto word = [](const unsigned char* p) {
+    return uint32_t{p[0]} | uint32_t{p[1]} << 8 | uint32_t{p[2]} << 16 | uint32_t{p[3]} << 24;
+  };
+  uint32_t a, b, c;
+  a = b = c = 0xdeadbeef + static_cast<uint32_t>(length) + initval;
+  while (length > 12) {
+    a += word(k);
+    b += word(k + 4);
+    c += word(k + 8);
+    a -= c, a ^= rot(c, 4), c += b;
+    b -= a, b ^= rot(a, 6), a += c;
+    c -= b, c ^= rot(b, 8), b += a;
+    a -= c, a ^= rot(c, 16), c += b;
+    b -= a, b ^= rot(a, 19), a += c;
+    c -= b, c ^= rot(b, 4), b += a;
+    length -= 12;
+    k += 12;
+  }
+  if (length == 0) return c;
+  unsigned char tail[12] = {};
+  std::copy(k, k + length, tail);  // the missing bytes count as zero, as in hashlittle()
+  a += word(tail);
+  b += word(tail + 4);
+  c += word(tail + 8);
+  c ^= b, c -= rot(b, 14);
+  a ^= c, a -= rot(c, 11);
+  b ^= a, b -= rot(a, 25);
+  c ^= b, c -= rot(b, 16);
+  a ^= c, a -= rot(c, 4);
+  b ^= a, b -= rot(a, 14);
+  c ^= b, c -= rot(b, 24);
+  return c;
+}
+
+// HDF5 1.10's H5Fget_file_image() clears the "open for writing" flag in the image's superblock
+// (version 2 or 3) but keeps the checksum computed with the flag set, so the image it returns
+// cannot be opened. Recomputes that checksum; a no-op where it is right already.
+void fix_superblock_checksum(std::vector<char>& image) {
+  static constexpr unsigned char signature[8] = {0x89, 'H', 'D', 'F', '\r', '\n', 0x1a, '\n'};
+  if (image.size() < 12 ||
+      !std::equal(signature, signature + 8, image.begin(),
+                  [](unsigned char s, char c) { return s == static_cast<unsigned char>(c); }))
+    return;
+  const unsigned version = static_cast<unsigned char>(image[8]);
+  const size_t offset_size = static_cast<unsigned char>(image[9]);
+  // Signature, version, sizes of offsets and lengths, flags; four addresses; the checksum.
+  const size_t checksummed = 12 + 4 * offset_size;
+  if ((version != 2 && version != 3) || image.size() < checksummed + 4) return;
+  const uint32_t sum =
+      lookup3(reinterpret_cast<const unsigned char*>(image.data()), checksummed, 0);
+  for (int b = 0; b < 4; ++b) image[checksummed + b] = static_cast<char>(sum >> (8 * b));
+}
+
 }  // namespace
 
 // --- Opening and closing ---------------------------------------------------------------------
@@ -368,19 +436,33 @@ std::string attribute_object(const std::string& object, const std::string& name)
 File File::create(const std::string& path, const std::string& label) {
   silence_automatic_error_printing();
   const std::string shown = label.empty() ? path : label;
-  // The 1.8 file format and later checksum every piece of metadata (superblock, object headers,
-  // B-trees, heaps' headers), so a damaged file is refused with a checksum error instead of
-  // being parsed; HDF5 1.8 and later (and h5py) read it.
-  Handle access(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
-  if (!access.valid() || H5Pset_libver_bounds(access.get(), H5F_LIBVER_V18, H5F_LIBVER_V110) < 0)
-    raise_hdf5(shown, "", "cannot set up file access");
-  Handle creation(H5Pcreate(H5P_FILE_CREATE), H5Pclose);
-  if (!creation.valid()) raise_hdf5(shown, "", "cannot set up file creation");
-  keep_links_compact(creation.get());  // of the root group
-  keep_attributes_compact(creation.get());
-  const hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, creation.get(), access.get());
-  if (id < 0) raise_hdf5(shown, "", "cannot create the file");
-  return File(id, shown);
+  // The target is opened now, so that a missing or unwritable folder fails before any work.
+  const int descriptor = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (descriptor < 0)
+    raise(shown, "", std::string("cannot create the file (") + std::strerror(errno) + ")");
+  try {
+    // The 1.8 file format and later checksum every piece of metadata (superblock, object
+    // headers, B-trees, heaps' headers), so a damaged file is refused with a checksum error
+    // instead of being parsed; HDF5 1.8 and later (and h5py) read it.
+    Handle access(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+    if (!access.valid() || H5Pset_libver_bounds(access.get(), H5F_LIBVER_V18, H5F_LIBVER_V110) < 0)
+      raise_hdf5(shown, "", "cannot set up file access");
+    // In memory only (no backing store): HDF5 never writes to disk, close() does. A write error
+    // inside HDF5 leaves a file it can neither close nor forget, and it crashes on it at exit.
+    constexpr size_t growth = size_t{4} << 20;
+    if (H5Pset_fapl_core(access.get(), growth, 0) < 0)
+      raise_hdf5(shown, "", "cannot set up an in-memory file");
+    Handle creation(H5Pcreate(H5P_FILE_CREATE), H5Pclose);
+    if (!creation.valid()) raise_hdf5(shown, "", "cannot set up file creation");
+    keep_links_compact(creation.get());  // of the root group
+    keep_attributes_compact(creation.get());
+    const hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, creation.get(), access.get());
+    if (id < 0) raise_hdf5(shown, "", "cannot create the file");
+    return File(id, shown, descriptor);
+  } catch (...) {
+    ::close(descriptor);
+    throw;
+  }
 }
 
 File File::open(const std::string& path, unsigned flags) {
@@ -405,25 +487,71 @@ File File::open_read_write(const std::string& path) {
 }
 
 File::~File() {
-  if (id_ >= 0) H5Fclose(id_);
+  try {
+    close();
+  } catch (const std::exception&) {
+    // Quietly, as documented: the caller who wants to know calls close().
+  }
+  release();
 }
 
 File::File(File&& other) noexcept
-    : id_(std::exchange(other.id_, -1)), label_(std::move(other.label_)) {}
+    : id_(std::exchange(other.id_, -1)),
+      descriptor_(std::exchange(other.descriptor_, -1)),
+      label_(std::move(other.label_)) {}
 
 File& File::operator=(File&& other) noexcept {
   if (this != &other) {
-    if (id_ >= 0) H5Fclose(id_);
+    try {
+      close();
+    } catch (const std::exception&) {
+    }
+    release();
     id_ = std::exchange(other.id_, -1);
+    descriptor_ = std::exchange(other.descriptor_, -1);
     label_ = std::move(other.label_);
   }
   return *this;
 }
 
+void File::release() noexcept {
+  if (id_ >= 0) H5Fclose(std::exchange(id_, -1));
+  if (descriptor_ >= 0) ::close(std::exchange(descriptor_, -1));
+}
+
 void File::close() {
   if (id_ < 0) return;
-  const herr_t status = H5Fclose(std::exchange(id_, -1));
-  if (status < 0) raise_hdf5(label_, "", "cannot close the file (data may not be on disk)");
+  if (descriptor_ < 0) {
+    const herr_t status = H5Fclose(std::exchange(id_, -1));
+    if (status < 0) raise_hdf5(label_, "", "cannot close the file (data may not be on disk)");
+    return;
+  }
+  // A created file: its image leaves memory only here. Whatever happens, HDF5's in-memory
+  // file and the descriptor are closed before this returns.
+  struct Release {
+    File& file;
+    ~Release() { file.release(); }
+  } release_on_exit{*this};
+  if (H5Fflush(id_, H5F_SCOPE_GLOBAL) < 0) raise_hdf5(label_, "", "cannot finish the file");
+  const ssize_t size = H5Fget_file_image(id_, nullptr, 0);
+  if (size < 0) raise_hdf5(label_, "", "cannot finish the file");
+  std::vector<char> image(static_cast<size_t>(size));
+  if (size > 0 && H5Fget_file_image(id_, image.data(), image.size()) != size)
+    raise_hdf5(label_, "", "cannot finish the file");
+  fix_superblock_checksum(image);
+  const char* data = image.data();
+  size_t left = image.size();
+  while (left > 0) {
+    const ssize_t written = ::write(descriptor_, data, left);
+    if (written < 0 && errno == EINTR) continue;
+    if (written < 0)
+      raise(label_, "", std::string("cannot write the file (") + std::strerror(errno) + ")");
+    data += written;
+    left -= static_cast<size_t>(written);
+  }
+  // close() is where some file systems (NFS) report write errors.
+  if (::close(std::exchange(descriptor_, -1)) != 0)
+    raise(label_, "", std::string("cannot write the file (") + std::strerror(errno) + ")");
 }
 
 // --- Groups ------------------------------------------------------------------------------------

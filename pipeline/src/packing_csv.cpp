@@ -26,6 +26,11 @@ constexpr std::size_t kExtendedColumns = 10;  // ... ,vx,vy,vz,wx,wy,wz
 constexpr double kWrapTolerance = 1e-12;
 // Beyond this, an overlap is no longer a contact but a broken file.
 constexpr double kMaxOverlapOfSmallerRadius = 0.5;
+// The neighbour search bins the box into cells of the largest diameter: a box far too large for
+// its grains (typically a damaged header, "1" for "1e-3") would ask for up to 2^30 of them,
+// gigabytes, before anything else. A loose packing needs a few tens of cells per grain.
+constexpr double kMinCellLimit = 1 << 20;
+constexpr double kCellsPerGrain = 64;
 
 [[noreturn]] void fail(const std::string& path, std::size_t line, const std::string& reason) {
   throw std::runtime_error(path + (line ? ":" + std::to_string(line) : std::string()) + ": " +
@@ -126,6 +131,17 @@ void check_overlaps(const System& system, const std::string& path) {
            "box length " + format_number(system.cell.lengths[a]) +
                " m is narrower than the largest grain diameter " + format_number(2.0 * largest) +
                " m, so a grain would touch its own periodic image");
+  double cells = 1.0;
+  for (int a = 0; a < 3; ++a) cells *= system.cell.lengths[a] / (2.0 * largest);
+  const double cell_limit = std::max(kMinCellLimit, kCellsPerGrain * p.size());
+  if (!(cells <= cell_limit)) {
+    char spans[32];
+    std::snprintf(spans, sizeof spans, "%.3g", cells);
+    fail(path, 0,
+         "the box is far too large for its grains: it spans " + std::string(spans) +
+             " cells of the largest grain diameter for " + std::to_string(p.size()) +
+             " grains (at most " + std::to_string(static_cast<long long>(cell_limit)) + ")");
+  }
   std::vector<PairCandidate> pairs;
   find_pairs(p.x, p.radius, p.kind, system.cell, 0.0, pairs);
   std::size_t offending = 0;
@@ -203,7 +219,16 @@ System read_packing_csv(const std::string& path, const Material& material) {
       position[a] = wrap_into_box(values[a], box[a], path, line_number, "xyz"[a]);
     const Vec3 velocity(values[4], values[5], values[6]);
     const Vec3 spin(values[7], values[8], values[9]);
-    system.particles.add(row, Kind::grain, radius, material.density, position, velocity, spin);
+    const std::size_t i =
+        system.particles.add(row, Kind::grain, radius, material.density, position, velocity, spin);
+    // A radius so small that the mass or the moment of inertia underflows to 0 would give
+    // infinite accelerations on the first step.
+    const double mass = system.particles.mass[i], inertia = system.particles.inertia[i];
+    if (!(mass > 0.0 && std::isfinite(mass) && inertia > 0.0 && std::isfinite(inertia)))
+      fail(path, line_number,
+           "radius = " + format_number(radius) + " m gives a mass of " + format_number(mass) +
+               " kg and a moment of inertia of " + format_number(inertia) +
+               " kg m^2, not both positive and finite");
   }
   if (system.particles.size() == 0) fail(path, 0, "no particles after the header");
   check_overlaps(system, path);

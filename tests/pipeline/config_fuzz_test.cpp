@@ -1,12 +1,22 @@
 // Random mutations of a valid experiment file: every case must end in success or in a
 // ConfigError with a one-line printable message; nothing else may escape, nothing may crash.
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iostream>
 #include <iterator>
 #include <limits>
 #include <random>
+#include <sstream>
 #include <string>
 #include <typeinfo>
+#include <utility>
 #include <vector>
 
 #include "dem/pipeline/config.hpp"
@@ -194,16 +204,69 @@ std::string random_override(Rng& rng) {
   return assignment;
 }
 
+// Replaces one number of the text by a spelling JSON does not have (NaN, Infinity, hex) or by
+// one beyond the double or the 64-bit integer range.
+void mutate_number_token(std::string& text, Rng& rng) {
+  std::vector<std::pair<std::size_t, std::size_t>> numbers;  // (start, length)
+  for (std::size_t i = 0; i < text.size();) {
+    const bool starts = (text[i] == '-' || std::isdigit(static_cast<unsigned char>(text[i]))) &&
+                        (i == 0 || std::string_view(":[, ").find(text[i - 1]) != std::string::npos);
+    if (!starts) {
+      ++i;
+      continue;
+    }
+    const std::size_t end = text.find_first_of(",]} \n", i);
+    numbers.emplace_back(i, (end == std::string::npos ? text.size() : end) - i);
+    i = end == std::string::npos ? text.size() : end;
+  }
+  if (numbers.empty()) return;
+  static const char* const spellings[] = {"NaN",
+                                          "-NaN",
+                                          "nan",
+                                          "Infinity",
+                                          "-Infinity",
+                                          "inf",
+                                          "1e400",
+                                          "-1e400",
+                                          "1e-400",
+                                          "123456789012345678901234567890",
+                                          "-99999999999999999999",
+                                          "18446744073709551616",
+                                          "9223372036854775808",
+                                          "-9223372036854775809",
+                                          "0x10",
+                                          "1_000",
+                                          "01",
+                                          "+1",
+                                          ".5",
+                                          "5.",
+                                          "1e",
+                                          "--1",
+                                          "4.9e-324",
+                                          "2.2250738585072014e-308",
+                                          "-0",
+                                          "1E+2"};
+  const auto [start, length] = numbers[pick(rng, numbers.size())];
+  text.replace(start, length, spellings[pick(rng, std::size(spellings))]);
+}
+
+// Every number of a resolved configuration is finite: what a stage relies on after success.
+bool all_finite(const json& node) {
+  if (node.is_number_float()) return std::isfinite(node.get<double>());
+  if (node.is_structured())
+    for (const json& child : node)
+      if (!all_finite(child)) return false;
+  return true;
+}
+
 enum class Outcome { ok, config_error };
 
 // Returns how the case ended; fails the test on anything but ConfigError.
-Outcome run_case(const std::string& text, const std::vector<std::string>& overrides) {
+Outcome run_case(const std::function<json()>& load) {
   try {
-    json config = pl::parse_json_text(text, "fuzz.json");
-    if (config.is_object())
-      for (const std::string& assignment : overrides) pl::apply_override(config, assignment);
-    const json resolved = pl::resolve(config, "fuzz.json");
+    const json resolved = load();
     pl::material_from(resolved);
+    EXPECT_TRUE(all_finite(resolved)) << resolved.dump();
     return Outcome::ok;
   } catch (const ConfigError& e) {
     const std::string message = e.what();
@@ -234,16 +297,75 @@ TEST(ConfigFuzz, ThreeThousandMutationsEndInSuccessOrConfigError) {
     if (pick(rng, 2)) mutate_text(text, rng);
     std::vector<std::string> overrides;
     if (pick(rng, 3) == 0) overrides.push_back(random_override(rng));
-    const Outcome outcome = run_case(text, overrides);
+    const Outcome outcome = run_case([&] {
+      json config = pl::parse_json_text(text, "fuzz.json");
+      if (config.is_object())
+        for (const std::string& assignment : overrides) pl::apply_override(config, assignment);
+      return pl::resolve(config, "fuzz.json");
+    });
     (outcome == Outcome::ok ? successes : errors)++;
     if (::testing::Test::HasFailure()) {
       ADD_FAILURE() << "trial " << trial << " input (first 300 bytes): " << text.substr(0, 300);
       break;
     }
   }
+  std::cout << "config fuzz (in-test configuration): 3000 cases, " << successes << " valid, "
+            << errors << " ConfigError\n";
   RecordProperty("successes", successes);
   RecordProperty("config_errors", errors);
   EXPECT_GT(successes, 100) << "the mutations should leave some configurations valid";
+  EXPECT_GT(errors, 1000);
+}
+
+// The issue's own case: thousands of mutations of experiments/quick.json, read from a file as a
+// stage reads it (load_experiment with --set overrides).
+TEST(ConfigFuzz, QuickExperimentFileMutationsEndInSuccessOrConfigError) {
+  std::ifstream in(DEM_SOURCE_DIR "/experiments/quick.json", std::ios::binary);
+  std::ostringstream original;
+  original << in.rdbuf();
+  const json valid = pl::parse_json_text(original.str(), "quick.json");
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("dem_config_fuzz_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "quick.json").string();
+  Rng rng(20240613);
+  int successes = 0, errors = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    std::string text = original.str();
+    if (pick(rng, 4) == 0) {  // the tree, re-serialised
+      json config = valid;
+      const std::size_t tree_mutations = 1 + pick(rng, 3);
+      for (std::size_t m = 0; m < tree_mutations && !config.empty(); ++m) mutate_tree(config, rng);
+      text = config.dump(2);
+    }
+    switch (pick(rng, 3)) {
+      case 0:
+        mutate_text(text, rng);
+        break;
+      case 1:
+        mutate_number_token(text, rng);
+        break;
+      default:
+        break;
+    }
+    std::vector<std::string> overrides;
+    if (pick(rng, 3) == 0) overrides.push_back(random_override(rng));
+    // Removed first: ext4 flushes a file truncated and rewritten when it is closed.
+    std::filesystem::remove(path);
+    std::ofstream(path, std::ios::binary) << text;
+    const Outcome outcome = run_case([&] { return pl::load_experiment(path, overrides); });
+    (outcome == Outcome::ok ? successes : errors)++;
+    if (::testing::Test::HasFailure()) {
+      ADD_FAILURE() << "trial " << trial << " input (first 300 bytes): " << text.substr(0, 300);
+      break;
+    }
+  }
+  std::filesystem::remove_all(dir);
+  std::cout << "config fuzz (experiments/quick.json): 3000 cases, " << successes << " valid, "
+            << errors << " ConfigError\n";
+  RecordProperty("quick_successes", successes);
+  RecordProperty("quick_config_errors", errors);
+  EXPECT_GT(successes, 100);
   EXPECT_GT(errors, 1000);
 }
 

@@ -26,6 +26,9 @@ class File {
  public:
   // Creates `path`, replacing any file there. `label` names the file in error messages (the
   // path by default): a file written under a temporary name is reported by its final name.
+  // The content is built in memory and written to `path` by close() with plain POSIX writes,
+  // so that a full disk or a file size limit is an error naming the reason; HDF5 itself crashes
+  // at exit on a file whose writes failed (1.10).
   static File create(const std::string& path, const std::string& label = "");
   static File open_read_only(const std::string& path);
   static File open_read_write(const std::string& path);
@@ -36,7 +39,8 @@ class File {
   File(const File&) = delete;
   File& operator=(const File&) = delete;
 
-  // Closes the file, flushing what HDF5 still buffers; throws when that fails.
+  // Closes the file, flushing what HDF5 still buffers (a created file: writing it to disk);
+  // throws when that fails.
   void close();
   const std::string& label() const { return label_; }
 
@@ -90,9 +94,12 @@ class File {
   uint64_t uint64_attribute(const std::string& object, const std::string& name) const;
 
  private:
-  File(int64_t id, std::string label) : id_(id), label_(std::move(label)) {}
+  File(int64_t id, std::string label, int descriptor = -1)
+      : id_(id), descriptor_(descriptor), label_(std::move(label)) {}
   static File open(const std::string& path, unsigned flags);
-  int64_t id_ = -1;  // hid_t of the open file; -1 once closed
+  void release() noexcept;  // closes without writing or reporting anything
+  int64_t id_ = -1;         // hid_t of the open file; -1 once closed
+  int descriptor_ = -1;     // a created file: where close() writes the in-memory image
   std::string label_;
 };
 
