@@ -467,6 +467,11 @@ Schema build_experiment_schema() {
         "energy) (dimensionless)")
       .greater_than(0)
       .default_to(0.5);
+  s.add("numerics.energy_closure_warning", ValueType::number,
+        "energy balance closure (change of kinetic + strain energy + heat - boundary work, over "
+        "the boundary work) above which a stage warns and the report flags it (dimensionless)")
+      .greater_than(0)
+      .default_to(0.02);
   s.add("numerics.guard_interval", ValueType::integer,
         "steps between two stability checks; the last step of a stage is always checked "
         "(steps)")

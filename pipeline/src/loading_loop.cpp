@@ -1,5 +1,6 @@
 #include "dem/pipeline/loading_loop.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -108,7 +109,26 @@ void LoadingLoop::finish() {
   // forces are those of the last step, the positions one step on: the check judges exactly
   // the state to be written.
   check_stability();
+  report_energy_closure();
   run_.extras.series.push_back(recorder_.series());
+}
+
+void LoadingLoop::report_energy_closure() {
+  const auto& series = recorder_.series();
+  if (series.rows.empty()) return;
+  const auto& columns = series.columns;
+  const auto at = std::find(columns.begin(), columns.end(), "energy_closure");
+  if (at == columns.end()) return;
+  const double closure = series.rows.back()[at - columns.begin()];
+  // A stage may record several series: keep the worst.
+  run_.energy_closure = std::max(std::abs(closure), run_.energy_closure.value_or(0.0));
+  const double limit = number_at(run_.config, "numerics.energy_closure_warning");
+  if (std::abs(closure) > limit)
+    std::fprintf(stderr,
+                 "[%s] warning: energy balance closes to %.3g of the boundary work (above "
+                 "numerics.energy_closure_warning = %.3g): the integration is not accurate at "
+                 "these numerics\n",
+                 run_.stage.c_str(), closure, limit);
 }
 
 ShearRateControl shear_rate_control(const nlohmann::json& config, const std::string& section) {

@@ -222,6 +222,7 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
     event["output_state_hash"] = output_hash;
     event["steps"] = run.steps_run;
     event["summary"] = run.summary;
+    if (run.energy_closure) event["summary"]["energy_closure"] = *run.energy_closure;
     event["end_utc"] = utc_now();
     event["wall_s"] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();

@@ -69,6 +69,10 @@ class LoadingLoop {
   uint64_t steps() const { return steps_; }
 
  private:
+  // Puts the series' final energy closure in the stage summary; warns when it is above
+  // numerics.energy_closure_warning.
+  void report_energy_closure();
+
   StageRun& run_;
   SeriesRecorder recorder_;
   Progress progress_;

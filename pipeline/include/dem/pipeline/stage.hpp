@@ -27,6 +27,9 @@ struct StageRun {
   std::string output_kind;                            // set by the protocol
   uint64_t steps_run = 0;                             // set by the protocol
   nlohmann::json summary = nlohmann::json::object();  // stage results for the event
+  // Largest |energy closure| of the stage's series (set by LoadingLoop::finish); in the event's
+  // summary as "energy_closure".
+  std::optional<double> energy_closure;
 };
 
 struct StageSpec {
