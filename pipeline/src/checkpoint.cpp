@@ -244,6 +244,12 @@ void write_contents(File& f, const System& system, const std::vector<StoredConta
   // A diagnostic counter, not state (the hash leaves it out), kept so that counts continue.
   f.set_uint64_attribute("/numerics", "rebuild_count", system.rebuild_count);
 
+  f.create_group("/energy");
+  f.set_double_attribute("/energy", "boundary_work", system.energy.boundary_work);
+  f.set_double_attribute("/energy", "slip_heat", system.energy.slip);
+  f.set_double_attribute("/energy", "rolling_heat", system.energy.rolling_slip);
+  f.set_double_attribute("/energy", "damping_heat", system.energy.damping);
+
   const Material& mat = system.material;
   f.create_group("/material");
   f.set_double_attribute("/material", "density", mat.density);
@@ -399,6 +405,10 @@ void read_numerics_and_material(const File& f, System& system) {
   system.numerics.skin = f.double_attribute("/numerics", "skin");
   system.numerics.mass_scale = f.double_attribute("/numerics", "mass_scale");
   system.rebuild_count = f.uint64_attribute("/numerics", "rebuild_count");
+  system.energy.boundary_work = f.double_attribute("/energy", "boundary_work");
+  system.energy.slip = f.double_attribute("/energy", "slip_heat");
+  system.energy.rolling_slip = f.double_attribute("/energy", "rolling_heat");
+  system.energy.damping = f.double_attribute("/energy", "damping_heat");
 
   Material& mat = system.material;
   mat.density = f.double_attribute("/material", "density");

@@ -122,6 +122,13 @@ std::string state_hash(const System& system, const std::vector<StoredContact>& c
   s.f64(system.numerics.skin);
   s.f64(system.numerics.mass_scale);
 
+  // Bookkeeping, not dynamics, but a series continued from a checkpoint must continue it.
+  s.tag("energy");
+  s.f64(system.energy.boundary_work);
+  s.f64(system.energy.slip);
+  s.f64(system.energy.rolling_slip);
+  s.f64(system.energy.damping);
+
   const Material& m = system.material;
   s.tag("material");
   s.f64(m.density);

@@ -153,7 +153,7 @@ TEST(Checkpoint, WritesTheDocumentedLayout) {
   s.run(50);
   write_checkpoint(path, s, sample_extras());
   const hdf5::File f = hdf5::File::open_read_only(path);
-  EXPECT_EQ(f.int64_attribute("/meta", "format_version"), 1);
+  EXPECT_EQ(f.int64_attribute("/meta", "format_version"), checkpoint_format_version);
   EXPECT_EQ(f.string_attribute("/meta", "engine_version"), engine_version());
   EXPECT_TRUE(std::regex_match(f.string_attribute("/meta", "created_utc"),
                                std::regex(R"(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ)")));
@@ -299,11 +299,11 @@ TEST(Checkpoint, AnotherFormatVersionIsRefused) {
   write_checkpoint(path, make_scene(Boundary::periodic), sample_extras());
   {
     hdf5::File f = hdf5::File::open_read_write(path);
-    f.set_int64_attribute("/meta", "format_version", 2);
+    f.set_int64_attribute("/meta", "format_version", checkpoint_format_version + 1);
     f.close();
   }
   EXPECT_EQ(error_of([&] { read_checkpoint(path); }),
-            path + ": checkpoint format version 2, this build reads version 1");
+            path + ": checkpoint format version 3, this build reads version 2");
 }
 
 TEST(Checkpoint, ADatasetOfTheWrongShapeIsNamed) {

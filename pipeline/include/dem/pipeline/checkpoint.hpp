@@ -1,9 +1,9 @@
 #pragma once
 // Checkpoints: one HDF5 file holds the complete dynamic state of a System plus what the
 // pipeline carries along (controller state, provenance, series, contact-law identity), so that
-// a stage can continue a run bit for bit and a file is self-contained. Layout (format 1):
+// a stage can continue a run bit for bit and a file is self-contained. Layout (format 2):
 //   /meta        attributes format_version, engine_version, created_utc, state_hash,
-//                experiment, kind
+//                experiment, kind, extras_hash (of what the state hash leaves out)
 //   /particles   id, kind, radius, mass, inertia, position[N,3], velocity[N,3],
 //                angular_velocity[N,3], wraps[N,3], reference_position[N,3]
 //   /contacts    id_i, id_j, image[M,3], shear_force[M,3], rolling_moment[M,3], normal[M,3],
@@ -14,6 +14,8 @@
 //   /walls       attribute count; /walls/<i>: pebbles, velocity[3], displacement[3];
 //                attributes z, pebble_radius
 //   /numerics    attributes dt, skin, mass_scale, rebuild_count
+//   /energy      attributes boundary_work, slip_heat, rolling_heat, damping_heat (J, the
+//                ledger since the scene was made; format 2 on)
 //   /material    attributes density, kn, ks, mu, mu_r, beta_n, beta_s, dashpot_mode
 //   /series      attribute count; /series/<k>_<name>: [rows, columns] doubles with
 //                attributes name and columns (comma-separated)
@@ -29,7 +31,7 @@
 
 namespace dem::pipeline {
 
-inline constexpr int64_t checkpoint_format_version = 1;
+inline constexpr int64_t checkpoint_format_version = 2;
 
 // What a checkpoint carries besides the System.
 struct CheckpointExtras {
