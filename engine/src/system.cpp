@@ -500,8 +500,10 @@ void System::compute_forces_with(const Law& law) {
 #pragma omp parallel if (parallel_worth_it)
   {
     RangeScratch scratch;
-    // Inner pairs: straight onto the particles of the block, in pair order.
-#pragma omp for schedule(dynamic, 1)
+    // Inner pairs: straight onto the particles of the block, in pair order. Static schedules
+    // throughout: a thread then keeps the same blocks, crossing chunks and particles from
+    // step to step, and their histories stay in its cache instead of crossing between cores.
+#pragma omp for schedule(static)
     for (long b = 0; b < blocks; ++b) {
       for (uint32_t i = pl.particle_begin[b]; i < pl.particle_begin[b + 1]; ++i) {
         p.force[i].setZero();
@@ -520,7 +522,7 @@ void System::compute_forces_with(const Law& law) {
       block_energy[b] = sum;
     }
     // Pairs across blocks: results per pair ...
-#pragma omp for schedule(dynamic, 1)
+#pragma omp for schedule(static)
     for (long chunk = 0; chunk < chunks; ++chunk) {
       const uint32_t begin = first + static_cast<uint32_t>(chunk) * crossing_chunk;
       EnergySum sum;
