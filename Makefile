@@ -61,6 +61,21 @@ test-sanitize: deps
 bench: build
 	$(PYTHON) bench/run_suite.py --bin $(BUILD)/bin/dem-bench --shared $(SHARED) --steps $(BENCH_STEPS)
 
+# Run time against error (issue 5): every numerical setting of the shear stages against the
+# most conservative one, on a consolidated specimen of BENCH_EXP (about 40 min on a quiet
+# 2-core machine for the full grid; not part of CI). Resumes where it stopped; writes
+# $(BENCH_OUT)/accuracy.csv, accuracy.png and prints the chosen defaults. A one-minute check
+# of the machinery: make bench-accuracy BENCH_GRID=smoke BENCH_EXP=tiny BENCH_ARGS="--csr 0.4"
+# (BENCH_ARGS=--plan lists the runs with estimated times instead).
+BENCH_EXP ?= quick
+BENCH_GRID ?= full
+BENCH_OUT ?= $(RUNS)/bench-accuracy$(if $(filter-out full,$(BENCH_GRID)),-$(BENCH_GRID))
+BENCH_JOBS ?= 1
+BENCH_ARGS ?=
+bench-accuracy: build
+	$(PYTHON) analysis/bench_accuracy.py --exp $(EXPERIMENTS)/$(BENCH_EXP).json --bin $(BIN) \
+	  --out $(BENCH_OUT) --grid $(BENCH_GRID) --jobs $(BENCH_JOBS) $(BENCH_ARGS)
+
 format:
 	clang-format -i $$(git ls-files '*.cpp' '*.hpp')
 
