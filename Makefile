@@ -16,7 +16,7 @@ EXPERIMENTS ?= experiments
 RUNS ?= runs
 BIN := $(BUILD)/bin
 
-.PHONY: all deps build test test-sanitize bench bench-accuracy clean format quick paper run-experiment
+.PHONY: all deps build test test-sanitize bench stress bench-accuracy clean format quick paper run-experiment
 
 all: quick
 
@@ -60,6 +60,10 @@ test-sanitize: deps
 
 bench: build
 	$(PYTHON) bench/run_suite.py --bin $(BUILD)/bin/dem-bench --shared $(SHARED) --steps $(BENCH_STEPS)
+
+# Time-step sweep 0.05 .. 1.5 x the critical estimate under shear, with the stability guard.
+stress: build
+	$(BUILD)/bin/dem-stress-dt --packing $(SHARED)/bench/packing_N4000.csv
 
 # Run time against error (issue 5): every numerical setting of the shear stages against the
 # most conservative one, on a consolidated specimen of BENCH_EXP (about 40 min on a quiet

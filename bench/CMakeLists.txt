@@ -1,2 +1,5 @@
 add_executable(dem-bench dem_bench.cpp)
 target_link_libraries(dem-bench PRIVATE dem_pipeline CLI11::CLI11)
+# Time-step sweep with the stability guard (make stress).
+add_executable(dem-stress-dt stress_dt_sweep.cpp)
+target_link_libraries(dem-stress-dt PRIVATE dem_pipeline CLI11::CLI11)
