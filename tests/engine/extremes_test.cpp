@@ -418,28 +418,12 @@ TEST(Extremes, GrainExactlyAtTheWallSurface) {
     SCOPED_TRACE(damped ? "Table 1 material" : "undamped, frictionless");
     Material m = damped ? Material{} : test::undamped();
     if (!damped) m.mu = m.mu_r = 0.0;
-    System s;
-    s.material = m;
-    s.cell.periodic = {true, true, false};
-    s.cell.lengths = Vec3(6e-4, 6e-4, 1e-3);
-    const double rp = 9e-5, rg = 1e-4;
-    const Vec3 centre(3e-4, 3e-4, 5e-4);
-    const size_t bottom =
-        s.particles.add(0, Kind::wall, rp, m.density, centre - Vec3(0, 0, rp + rg));
-    const size_t top = s.particles.add(1, Kind::wall, rp, m.density, centre + Vec3(0, 0, rp + rg));
-    s.particles.add(2, Kind::grain, rg, m.density, centre);
-    Wall wb, wt;
-    wb.pebbles = {static_cast<uint32_t>(bottom)};
-    wt.pebbles = {static_cast<uint32_t>(top)};
-    wb.z = s.particles.x[bottom].z();
-    wt.z = s.particles.x[top].z();
-    wb.pebble_radius = wt.pebble_radius = rp;
-    s.walls.list = {wb, wt};
+    System s = test::grain_between_pebbles(m, 0.0);
     prepare(s, 1e-6);
     // The grain's surface is on both wall surfaces (to round-off): no force to speak of.
     s.compute_forces();
     const size_t g = s.particles.index_of(2);
-    EXPECT_LT(s.particles.force[g].norm(), 1e-12 * m.kn * rg);
+    EXPECT_LT(s.particles.force[g].norm(), 1e-12 * m.kn * 1e-4);  // the grain radius
     // At rest nothing happens.
     const Vec3 x0 = s.particles.x[g];
     run_guarded(s, 200);

@@ -76,6 +76,30 @@ inline System load_bench_packing(const std::string& path, const Material& m) {
   return s;
 }
 
+// A grain (id 2, radius 0.1 mm) between one pebble of the bottom wall (id 0) and one of the top
+// wall (id 1), both 0.09 mm, each overlapping the grain by `overlap` (m), in a periodic x-y cell
+// with z bounded by the walls. Numerics are left to the caller, then initialize().
+inline System grain_between_pebbles(const Material& m, double overlap) {
+  System s;
+  s.material = m;
+  s.cell.periodic = {true, true, false};
+  s.cell.lengths = Vec3(6e-4, 6e-4, 1e-3);
+  const double rp = 9e-5, rg = 1e-4;
+  const Vec3 centre(3e-4, 3e-4, 5e-4);
+  const Vec3 reach(0, 0, rp + rg - overlap);
+  const size_t bottom = s.particles.add(0, Kind::wall, rp, m.density, centre - reach);
+  const size_t top = s.particles.add(1, Kind::wall, rp, m.density, centre + reach);
+  s.particles.add(2, Kind::grain, rg, m.density, centre);
+  Wall wb, wt;
+  wb.pebbles = {static_cast<uint32_t>(bottom)};
+  wt.pebbles = {static_cast<uint32_t>(top)};
+  wb.z = s.particles.x[bottom].z();
+  wt.z = s.particles.x[top].z();
+  wb.pebble_radius = wt.pebble_radius = rp;
+  s.walls.list = {wb, wt};
+  return s;
+}
+
 inline std::string bench_path(const std::string& name) {
   return std::string(DEM_SHARED_DIR) + "/bench/" + name;
 }

@@ -11,25 +11,7 @@ namespace {
 // A grain squeezed between one pebble of the bottom wall and one of the top wall, in a
 // periodic x-y cell with z bounded by the walls.
 System squeezed_grain(double overlap) {
-  Material m;
-  System s;
-  s.material = m;
-  s.cell.periodic = {true, true, false};
-  s.cell.lengths = Vec3(6e-4, 6e-4, 1e-3);
-  const double rp = 9e-5, rg = 1e-4;
-  const Vec3 centre(3e-4, 3e-4, 5e-4);
-  const size_t bottom =
-      s.particles.add(0, Kind::wall, rp, m.density, centre - Vec3(0, 0, rp + rg - overlap));
-  const size_t top =
-      s.particles.add(1, Kind::wall, rp, m.density, centre + Vec3(0, 0, rp + rg - overlap));
-  s.particles.add(2, Kind::grain, rg, m.density, centre);
-  Wall wb, wt;
-  wb.pebbles = {static_cast<uint32_t>(bottom)};
-  wt.pebbles = {static_cast<uint32_t>(top)};
-  wb.z = s.particles.x[bottom].z();
-  wt.z = s.particles.x[top].z();
-  wb.pebble_radius = wt.pebble_radius = rp;
-  s.walls.list = {wb, wt};
+  System s = test::grain_between_pebbles(Material{}, overlap);
   s.numerics.dt = 1e-8;
   s.numerics.skin = 1e-6;
   s.initialize();
