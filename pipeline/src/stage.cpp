@@ -177,6 +177,8 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
         fs::equivalent(in_path, out_path))
       throw std::invalid_argument("--out " + out_path + " is the input checkpoint");
     // Fail before hours of computing, not after: the output folder must exist and be writable.
+    if (fs::is_directory(out_path))
+      throw std::invalid_argument("--out " + out_path + " is a folder, not a checkpoint file");
     {
       fs::path dir = fs::path(out_path).parent_path();
       if (dir.empty()) dir = ".";
