@@ -12,6 +12,12 @@ function(dem_test_folder name folder)
 endfunction()
 
 dem_test_folder(engine_tests engine dem_engine)
+# GCC 12 with AVX-512 warns inside its own intrinsics header where Eigen's Householder code
+# (behind Quaternion::FromTwoVectors) is inlined: a known false positive (`__m512d __Y = __Y`).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(engine/contact_law_test.cpp PROPERTIES COMPILE_OPTIONS
+                              -Wno-maybe-uninitialized)
+endif()
 dem_test_folder(pipeline_tests pipeline dem_pipeline)
 
 # The whole DAG on a tiny specimen, driven through make as a user would.
