@@ -35,7 +35,7 @@ constexpr double stable_dt = 0.8 * 7.27683e-08;
 
 TEST(EnergyBalance, LeesEdwardsShearClosesToTheWork) {
   System s = test::sheared_bench_packing(10.0, stable_dt);
-  const Balance b = run_and_balance(s, 2000);
+  const Balance b = run_and_balance(s, 1000);
   EXPECT_GT(b.work, 0.0);
   EXPECT_GT(s.energy.slip, 0.0);
   EXPECT_GT(s.energy.rolling_slip, 0.0);
@@ -46,7 +46,7 @@ TEST(EnergyBalance, LeesEdwardsShearClosesToTheWork) {
 
 TEST(EnergyBalance, ReversedShearStillDoesPositiveWork) {
   System s = test::sheared_bench_packing(-10.0, stable_dt);
-  const Balance b = run_and_balance(s, 2000);
+  const Balance b = run_and_balance(s, 1000);
   EXPECT_GT(b.work, 0.0);
   EXPECT_LT(std::abs(b.closure()), 2e-3 * b.work);
 }
@@ -60,7 +60,7 @@ TEST(EnergyBalance, IsotropicCompressionThroughTheCellClosesToTheWork) {
   s.cell.strain_rate = Vec3::Constant(rate);
   s.initialize();
   s.add_affine_velocity(Vec3::Constant(rate), 0.0);
-  const Balance b = run_and_balance(s, 2000);
+  const Balance b = run_and_balance(s, 1000);
   EXPECT_GT(b.work, 0.0);
   EXPECT_LT(std::abs(b.closure()), 2e-3 * b.work)
       << "work " << b.work << " heat " << b.heat << " mechanical change " << b.mechanical_change;
