@@ -95,6 +95,13 @@ System sheared_lattice(int n, const Material& m, uint64_t seed, double rate = 10
   return s;
 }
 
+// The sheared lattice of a material at the edge of its range: 300 steps under the guards.
+void shear_lattice_under_guards(const Material& m, uint64_t seed) {
+  System s = sheared_lattice(4, m, seed);
+  prepare(s, 1e-5);
+  run_guarded(s, 300);
+}
+
 double theory_restitution(double beta) {
   return std::exp(-std::numbers::pi * beta / std::sqrt(1 - beta * beta));
 }
@@ -169,9 +176,7 @@ TEST(Extremes, ShearToNormalStiffnessRatioHundredthAndOne) {
     if (HasFatalFailure()) return;
     EXPECT_NEAR(c.normal_restitution, e, 0.02 * e) << c.contact_steps << " steps in contact";
     // A dense sheared lattice runs.
-    System s = sheared_lattice(4, m, 11);
-    prepare(s, 1e-5);
-    run_guarded(s, 300);
+    shear_lattice_under_guards(m, 11);
     if (HasFatalFailure()) return;
   }
 }
@@ -205,9 +210,7 @@ TEST(Extremes, ZeroFrictionNeverCarriesShearForce) {
 TEST(Extremes, FrictionTenRuns) {
   Material m;
   m.mu = 10.0;
-  System s = sheared_lattice(4, m, 13);
-  prepare(s, 1e-5);
-  run_guarded(s, 300);
+  shear_lattice_under_guards(m, 13);
 }
 
 // --- Rolling friction -------------------------------------------------------------------------
@@ -231,9 +234,7 @@ TEST(Extremes, RollingFrictionZeroHasNoRollingMoment) {
 TEST(Extremes, RollingFrictionOneRuns) {
   Material m;
   m.mu_r = 1.0;
-  System s = sheared_lattice(4, m, 15);
-  prepare(s, 1e-5);
-  run_guarded(s, 300);
+  shear_lattice_under_guards(m, 15);
 }
 
 // --- Damping ------------------------------------------------------------------------------
@@ -254,9 +255,7 @@ TEST(Extremes, NoDampingConservesEnergyInAFrictionlessHeadOnCollision) {
   EXPECT_NEAR(c.kinetic_after, c.kinetic_before, 1e-3 * c.kinetic_before);
   EXPECT_NEAR(c.normal_restitution, 1.0, 1e-3);
   // And a dense undamped sheared lattice runs.
-  System s = sheared_lattice(4, m, 16);
-  prepare(s, 1e-5);
-  run_guarded(s, 300);
+  shear_lattice_under_guards(m, 16);
 }
 
 TEST(Extremes, DampingRatio099) {
@@ -267,9 +266,7 @@ TEST(Extremes, DampingRatio099) {
   // Theory: e = exp(-22), nothing measurable comes back.
   EXPECT_LT(std::abs(c.normal_restitution), 0.02) << c.normal_restitution;
   EXPECT_LT(c.kinetic_after, 1e-3 * c.kinetic_before);
-  System s = sheared_lattice(4, m, 17);
-  prepare(s, 1e-5);
-  run_guarded(s, 300);
+  shear_lattice_under_guards(m, 17);
 }
 
 // --- Few grains -----------------------------------------------------------------------------
