@@ -25,7 +25,10 @@ if(DEM_NATIVE)
   add_compile_options(-march=native)
 endif()
 if(DEM_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # -O1 with line tables only: the sanitized build exists to run the tests once in CI, and at
+  # -O2 -g it took 10 of CI's 15 minutes to compile (the contact kernel alone 105 s).
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+                      -O1 -g1)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
