@@ -16,7 +16,7 @@ EXPERIMENTS ?= experiments
 RUNS ?= runs
 BIN := $(BUILD)/bin
 
-.PHONY: all deps build test test-sanitize bench stress bench-accuracy clean format quick paper run-experiment
+.PHONY: all deps build test test-sanitize bench stress soak bench-accuracy clean format quick paper run-experiment
 
 all: quick
 
@@ -61,9 +61,21 @@ test-sanitize: deps
 bench: build
 	$(PYTHON) bench/run_suite.py --bin $(BUILD)/bin/dem-bench --shared $(SHARED) --steps $(BENCH_STEPS)
 
-# Time-step sweep 0.05 .. 1.5 x the critical estimate under shear, with the stability guard.
+# Time-step sweep 0.05 .. 1.5 x the critical estimate under shear, with the stability guard,
+# then the long soak.
 stress: build
 	$(BUILD)/bin/dem-stress-dt --packing $(SHARED)/bench/packing_N4000.csv
+	$(MAKE) --no-print-directory soak
+
+# Long soak (issue 6): SOAK_EXP's cyclic stage for SOAK_CYCLES cycles from its consolidated
+# checkpoint (built first if missing): exit 0, energy closure within the warning threshold,
+# resident memory flat. Writes $(RUNS)/soak/soak.json.
+SOAK_EXP ?= quick
+SOAK_CYCLES ?= 50
+soak: build
+	$(MAKE) --no-print-directory EXP=$(SOAK_EXP) $(RUNS)/$(SOAK_EXP)/consolidated.h5
+	$(PYTHON) bench/soak_cyclic.py --bin $(BIN) --exp $(EXPERIMENTS)/$(SOAK_EXP).json \
+	  --in $(RUNS)/$(SOAK_EXP)/consolidated.h5 --out $(RUNS)/soak-$(SOAK_EXP) --cycles $(SOAK_CYCLES)
 
 # Run time against error (issue 5): every numerical setting of the shear stages against the
 # most conservative one, on a consolidated specimen of BENCH_EXP (about 40 min on a quiet
