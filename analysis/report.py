@@ -192,6 +192,16 @@ def dominant_arc(histogram):
     return start, end
 
 
+def arc_text(start, end):
+    """One arc with both ends in [0, 360): an arc through 0 reads e.g. 350–40°."""
+    return f"{start % 360:.0f}–{end % 360:.0f}°"
+
+
+def arcs_text(start, end):
+    """The two centrally symmetric arcs of dominant_arc."""
+    return f"{arc_text(start, end)} / {arc_text(start + 180, end + 180)}"
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--tables", required=True)
@@ -372,7 +382,7 @@ def main():
             num(m["A"], "+.3f"), num(a_xz, "+.3f"), num(fabric.get("a") if fabric else None),
             num(fabric["fourier"]["a2"] if fabric else None),
             num(fabric["fourier"].get("theta_a_paper_deg") if fabric else None, ".0f"),
-            f"{arc[0]:.0f}–{arc[1]:.0f}°" if arc else "–",
+            arc_text(*arc) if arc else "–",
             PAPER_ANISOTROPY.get(state, "–")))
     crossings_A = sign_changes(points_A)
     crossings_axz = sign_changes(points_axz)
@@ -387,7 +397,7 @@ def main():
         fabric = tables.fabric(f"recon_{state}")
         if histogram is not None and fabric is not None:
             start, end = dominant_arc(histogram)
-            text = (f"{start:.0f}–{end:.0f}° / {start + 180:.0f}–{end + 180:.0f}° "
+            text = (f"{arcs_text(start, end)} "
                     f"(Fourier θ_a = {fabric['fourier']['theta_a_paper_deg']:.0f}°)")
         else:
             text = f"– (recon_{state}.h5 missing)"

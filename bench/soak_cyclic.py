@@ -8,7 +8,9 @@ stage's series back with dem-series and checks three things:
   * the energy balance never drifts beyond numerics.energy_closure_warning (the closure error
     of every sample, relative to the stage's first sample, as the stage itself reports it);
   * memory stays flat: the resident size over the last quarter of the run exceeds the one at
-    the end of the first quarter by at most --memory-tolerance (relative) + 4 MiB.
+    the end of the first quarter by at most --memory-tolerance (relative) + 1 MiB, beyond the
+    sampled series the stage holds until it writes its checkpoint (8 bytes per value; the
+    samples of the last three quarters of the run).
 Writes <out>/soak.json (the verdict and the figures) and <out>/memory.csv; exits 1 on a failed
 check. Not part of CI: 50 cycles of the quick experiment take minutes.
 """
@@ -100,6 +102,7 @@ def main():
         worst = max(range(len(closure)), key=lambda i: abs(closure[i]))
         verdict.update({
             "samples": len(rows), "steps": int(float(rows[-1]["step"])),
+            "series_bytes": 8 * len(rows) * (len(rows[0]) - 2),
             "max_abs_energy_closure": abs(closure[worst]),
             "energy_closure_at_max_step": int(float(rows[worst]["step"])),
             "final_energy_closure": closure[-1],
@@ -122,9 +125,11 @@ def main():
         verdict.update({"rss_early_bytes": early, "rss_late_bytes": late,
                         "rss_peak_bytes": max(r for _, r in samples),
                         "rss_growth": late / early - 1})
-        if late > early * (1 + args.memory_tolerance) + 4 * 2**20:
-            failures.append("resident memory grew from %.1f MiB to %.1f MiB"
-                            % (early / 2**20, late / 2**20))
+        series_growth = verdict.get("series_bytes", 0) * 3 // 4
+        verdict["series_growth_bytes"] = series_growth
+        if late > early * (1 + args.memory_tolerance) + series_growth + 2**20:
+            failures.append("resident memory grew from %.1f MiB to %.1f MiB, beyond the series' "
+                            "%.1f MiB" % (early / 2**20, late / 2**20, series_growth / 2**20))
     else:
         verdict["rss_note"] = "run too short to judge memory (%d samples)" % len(samples)
     verdict["failures"] = failures

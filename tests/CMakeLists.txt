@@ -38,3 +38,7 @@ endif()
 if(TARGET pipeline_tests)
   add_dependencies(pipeline_tests dem-specimen dem-consolidate dem-run)
 endif()
+# The report generator's pure helpers (arcs, sign changes), with Debian's interpreter.
+add_test(NAME analysis.report_helpers
+         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/report_helpers_test.py)
+set_tests_properties(analysis.report_helpers PROPERTIES LABELS analysis)

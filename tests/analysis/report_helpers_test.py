@@ -1,0 +1,41 @@
+"""Unit tests of analysis/report.py's pure helpers (run by CTest with Debian's python3)."""
+import os
+import sys
+import unittest
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "analysis"))
+import report  # noqa: E402
+
+
+def histogram(fractions, width=10.0):
+    n = len(fractions)
+    return {"fraction_paper_angle": fractions,
+            "bin_deg_lo": [i * width for i in range(n)],
+            "bin_deg_hi": [(i + 1) * width for i in range(n)]}
+
+
+class DominantArc(unittest.TestCase):
+    def test_single_direction_bin(self):
+        f = [0.0] * 36
+        f[5] = f[23] = 0.5  # 50-60 and its opposite 230-240
+        self.assertEqual(report.dominant_arc(histogram(f)), (50.0, 60.0))
+
+    def test_arc_through_zero_is_printed_in_0_360(self):
+        f = [0.0] * 36
+        for b in (17, 0, 35, 18):  # 170-180, 0-10 and the opposites 350-360, 180-190
+            f[b] = 0.25
+        start, end = report.dominant_arc(histogram(f))
+        self.assertEqual((start, end), (170.0, 190.0))
+        self.assertEqual(report.arcs_text(start, end), "170–190° / 350–10°")
+
+
+class SignChanges(unittest.TestCase):
+    def test_linear_crossing(self):
+        self.assertAlmostEqual(report.sign_changes([(-0.03, -1.0), (-0.01, 1.0)])[0], -0.02)
+
+    def test_no_crossing(self):
+        self.assertEqual(report.sign_changes([(0.0, 1.0), (0.01, 2.0)]), [])
+
+
+if __name__ == "__main__":
+    unittest.main()
