@@ -171,6 +171,29 @@ def sign_changes(points):
     return crossings
 
 
+# numerics.energy_closure_warning's default: above it, a stage warns in its log.
+ENERGY_CLOSURE_WARNING = 0.02
+
+
+def stage_record(tables, state):
+    """The stage that wrote `state`: kind, stage, steps, wall_s, energy_closure (from the last
+    provenance event) and the largest inertial number of its own series segment."""
+    doc = tables.lineage(state) or {}
+    event = (doc.get("events") or [{}])[-1]
+    summary = event.get("summary") or {}
+    max_inertial = None
+    series = tables.series(state)
+    if series is not None and len(series.segments()):
+        mask = series.segment_rows(series.segments()[-1][0])
+        values = series["inertial_number"][mask]
+        values = values[np.isfinite(values)]
+        if values.size:
+            max_inertial = float(values.max())
+    return {"kind": doc.get("kind", "?"), "stage": event.get("stage", "?"),
+            "steps": event.get("steps"), "wall_s": event.get("wall_s"),
+            "energy_closure": summary.get("energy_closure"), "max_inertial": max_inertial}
+
+
 def dominant_arc(histogram):
     """Paper-angle arc (degrees) of contiguous bins around the fullest one that hold more than
     the isotropic share, with the two centrally symmetric halves folded together; the opposite
@@ -235,13 +258,36 @@ def main():
     w("")
     w("## Checkpoints")
     w("")
-    w("| checkpoint | kind | step | state hash |")
-    w("|---|---|---|---|")
-    for state in expected + sorted(present - set(expected)):
-        if state in present:
-            doc = tables.lineage(state) or {}
-            w(f"| `{state}.h5` | {doc.get('kind', '?')} | {doc.get('step', '?')} | "
-              f"`{(tables.state_hash(state) or '?')[:16]}` |")
+    w("Each row is the stage that wrote the checkpoint: its steps, wall time and share of the "
+      "whole study's stage time, the largest inertial number I sampled in it, and its energy "
+      "balance closure |ΔE_kin + ΔE_strain + heat − boundary work| / max(|work|, E_start) "
+      f"(flagged ⚠ above {ENERGY_CLOSURE_WARNING:g}, the default numerics.energy_closure_warning).")
+    w("")
+    w("| checkpoint | kind | stage | steps | wall (s) | share | max I | energy closure | "
+      "state hash |")
+    w("|---|---|---|---|---|---|---|---|---|")
+    stage_rows = [(state, stage_record(tables, state)) for state in
+                  expected + sorted(present - set(expected)) if state in present]
+    total_wall = sum(r["wall_s"] or 0.0 for _, r in stage_rows)
+    flagged = []
+    for state, r in stage_rows:
+        closure = r["energy_closure"]
+        mark = ""
+        if closure is not None and abs(closure) > ENERGY_CLOSURE_WARNING:
+            mark = " ⚠"
+            flagged.append(state)
+        share = f"{100 * r['wall_s'] / total_wall:.1f} %" if r["wall_s"] and total_wall else "–"
+        w(f"| `{state}.h5` | {r['kind']} | {r['stage']} | {r['steps'] or '–'} | "
+          f"{num(r['wall_s'], '.1f')} | {share} | {num(r['max_inertial'], '.1e')} | "
+          f"{num(closure, '.1e')}{mark} | `{(tables.state_hash(state) or '?')[:16]}` |")
+    w("")
+    w(f"Stage time of the study: {total_wall:.0f} s summed over the stages (with make -j2, "
+      "independent branches run side by side, so the wall time of the DAG is shorter).")
+    if flagged:
+        w("")
+        w("**Energy balance warning**: the closure exceeds the threshold in " +
+          ", ".join(f"`{f}.h5`" for f in flagged) + "; the time step or the rate may be too "
+          "coarse there.")
     w("")
     if missing:
         w("**Missing checkpoints** (numbers that need them are shown as “–”): " +
