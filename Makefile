@@ -6,6 +6,7 @@
 #   make quick | make paper   the experiment DAG of the study (runs/<exp>/), then its figures
 #                 and report; make -j2 for independent branches side by side
 #   make figures EXP=<name>   figures and report of runs/<name>/
+#   make reproduction         publish runs/paper's outcome into docs/reproduction/
 PYTHON ?= /usr/bin/python3
 BUILD ?= build
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
@@ -16,7 +17,7 @@ EXPERIMENTS ?= experiments
 RUNS ?= runs
 BIN := $(BUILD)/bin
 
-.PHONY: all deps build test test-sanitize bench stress soak bench-accuracy clean format quick paper run-experiment
+.PHONY: all deps build test test-sanitize bench stress soak bench-accuracy reproduction clean format quick paper run-experiment
 
 all: quick
 
@@ -91,6 +92,13 @@ BENCH_ARGS ?=
 bench-accuracy: build
 	$(PYTHON) analysis/bench_accuracy.py --exp $(EXPERIMENTS)/$(BENCH_EXP).json --bin $(BIN) \
 	  --out $(BENCH_OUT) --grid $(BENCH_GRID) --jobs $(BENCH_JOBS) $(BENCH_ARGS)
+
+# Publish a finished run's outcome (report, Figures 3-9, series, roses, event records, state
+# hashes; not the checkpoints) into REPRO_OUT: make reproduction [REPRO_EXP=paper].
+REPRO_EXP ?= paper
+REPRO_OUT ?= docs/reproduction
+reproduction:
+	$(PYTHON) analysis/publish_reproduction.py --run $(RUNS)/$(REPRO_EXP) --out $(REPRO_OUT)
 
 format:
 	clang-format -i $$(git ls-files '*.cpp' '*.hpp')

@@ -1,0 +1,152 @@
+#!/usr/bin/env python3
+"""Publish the outcome of an experiment run, not its checkpoints (`make reproduction`).
+
+From runs/<exp>/ (after `make <exp>`, which leaves the tables, the figures and report.md) it
+writes into --out (docs/reproduction/ for the paper run):
+  report.md          the run's report, its figure links pointing at figures/
+  figures/           Figures 3-9 as PNG (the PDFs stay in the run folder)
+  series/<state>.csv each checkpoint's own sampled series (its last segment of the dem-series
+                     table; the ancestors' rows are in their own files), the data behind
+                     Figures 3-8
+  fabric/<state>.csv the contact-normal roses (dem-fabric), the data behind Figure 9
+  events.jsonl       the provenance event that wrote each checkpoint, complete (configuration,
+                     executable, engine version, hashes, wall time), oldest first
+  hashes.txt         state hash of every checkpoint, for `dem-provenance verify` and for
+                     comparing a re-run bit for bit
+  stages.csv         stage, steps, wall time (s) and threads of every checkpoint's stage
+The output folder is replaced as a whole (written beside it, then renamed), so a failure
+never leaves a half-published result.
+"""
+import argparse
+import csv
+import json
+import os
+import shutil
+import sys
+import tempfile
+
+
+def fail(message):
+    print(f"publish_reproduction.py: error: {message}", file=sys.stderr)
+    sys.exit(1)
+
+
+def own_segment(source, target):
+    """Copy the rows of the last segment of a dem-series table."""
+    with open(source, newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader)
+        rows = list(reader)
+    if not rows:
+        return 0
+    last = rows[-1][1]
+    own = [r for r in rows if r[1] == last]
+    with open(target, "w", newline="") as f:
+        writer = csv.writer(f, lineterminator="\n")
+        writer.writerow(header)
+        writer.writerows(own)
+    return len(own)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--run", required=True, help="run folder, e.g. runs/paper")
+    ap.add_argument("--out", required=True, help="folder to (re)write, e.g. docs/reproduction")
+    args = ap.parse_args()
+    run = args.run.rstrip("/")
+    tables = os.path.join(run, "tables")
+    figures = os.path.join(run, "figures")
+    report = os.path.join(run, "report.md")
+    for path in (tables, figures, report):
+        if not os.path.exists(path):
+            fail(f"{path} is missing: run `make figures EXP=<exp>` (or the experiment) first")
+
+    states = sorted(f[: -len(".inspect.json")] for f in os.listdir(tables)
+                    if f.endswith(".inspect.json"))
+    if not states:
+        fail(f"no checkpoint tables in {tables}")
+    inspect = {s: json.load(open(os.path.join(tables, s + ".inspect.json"))) for s in states}
+    lineage = {}
+    for s in states:
+        path = os.path.join(tables, s + ".lineage.json")
+        lineage[s] = json.load(open(path)) if os.path.exists(path) else {}
+
+    out = os.path.abspath(args.out)
+    parent = os.path.dirname(out)
+    os.makedirs(parent, exist_ok=True)
+    staging = tempfile.mkdtemp(prefix=".publish-", dir=parent)
+    try:
+        for sub in ("figures", "series", "fabric"):
+            os.makedirs(os.path.join(staging, sub))
+        pngs = sorted(f for f in os.listdir(figures) if f.endswith(".png"))
+        for f in pngs:
+            shutil.copy2(os.path.join(figures, f), os.path.join(staging, "figures", f))
+        text = open(report).read()
+        relative = os.path.relpath(figures, os.path.dirname(os.path.abspath(report)))
+        text = text.replace(f"]({relative}/", "](figures/").replace(".pdf)", ".png)")
+        with open(os.path.join(staging, "report.md"), "w") as f:
+            f.write(text)
+
+        rows = {}
+        for s in states:
+            series = os.path.join(tables, s + ".series.csv")
+            if os.path.exists(series):
+                rows[s] = own_segment(series, os.path.join(staging, "series", s + ".csv"))
+            fabric = os.path.join(tables, s + ".fabric.csv")
+            if os.path.exists(fabric):
+                shutil.copy2(fabric, os.path.join(staging, "fabric", s + ".csv"))
+
+        hashes = {s: inspect[s].get("state_hash") for s in states}
+        with open(os.path.join(staging, "hashes.txt"), "w") as f:
+            f.write("# checkpoint  state hash (SHA-256 of the state, dem-inspect --json)\n")
+            for s in states:
+                f.write(f"{s}.h5  {hashes[s]}\n")
+
+        # The complete event of each checkpoint's own stage, from the run's event log.
+        wanted = {h: s for s, h in hashes.items() if h}
+        found = {}
+        events_log = os.path.join(run, "events.jsonl")
+        if os.path.exists(events_log):
+            for line in open(events_log):
+                try:
+                    event = json.loads(line)
+                except json.JSONDecodeError:
+                    continue
+                h = event.get("output_state_hash")
+                if h in wanted and event.get("status") == "ok":
+                    found[wanted[h]] = event
+        with open(os.path.join(staging, "events.jsonl"), "w") as f:
+            for s in sorted(found, key=lambda s: found[s].get("start_utc", "")):
+                f.write(json.dumps(found[s], sort_keys=True) + "\n")
+
+        with open(os.path.join(staging, "stages.csv"), "w", newline="") as f:
+            writer = csv.writer(f, lineterminator="\n")
+            writer.writerow(["checkpoint", "stage", "steps", "wall_s", "threads", "start_utc",
+                             "end_utc", "series_rows"])
+            for s in states:
+                event = (lineage[s].get("events") or [{}])[-1]
+                writer.writerow([s, event.get("stage"), event.get("steps"), event.get("wall_s"),
+                                 event.get("threads"), event.get("start_utc"),
+                                 event.get("end_utc"), rows.get(s, 0)])
+
+        missing_events = sorted(set(states) - set(found))
+        if os.path.isdir(out):
+            old = out + ".old"
+            shutil.rmtree(old, ignore_errors=True)
+            os.rename(out, old)
+            os.rename(staging, out)
+            shutil.rmtree(old)
+        else:
+            os.rename(staging, out)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    print(f"publish_reproduction.py: {len(states)} checkpoints, {len(pngs)} figures -> {out}")
+    if missing_events:
+        print("publish_reproduction.py: note: no event record in events.jsonl for " +
+              ", ".join(missing_events), file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
