@@ -260,6 +260,13 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
       event["steps"] = run.steps_run;
       write_diagnostic(spec, run, in_path, out_path, event);
     }
+    // Where the output folder itself is missing, that was the error: there is no log to add to.
+    const std::filesystem::path log_folder =
+        std::filesystem::path(events_path).parent_path().empty()
+            ? std::filesystem::path(".")
+            : std::filesystem::path(events_path).parent_path();
+    std::error_code folder_error;
+    if (!std::filesystem::is_directory(log_folder, folder_error)) return 1;
     try {
       append_line(events_path,
                   event.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));

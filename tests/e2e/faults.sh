@@ -148,6 +148,7 @@ expect_clean_failure "(c) parent is a file" "$status" "$work/c1.err" "$work/plai
 status=$(run_stage "$work/no/such/folder/out.h5" "$work/c2.err")
 expect_clean_failure "(c) missing folder" "$status" "$work/c2.err" "$work/no/such/folder/out.h5" \
   "does not exist or is not writable"
+[ "$(wc -l <"$work/c2.err")" -eq 1 ] || fail "(c) missing folder: more than one error line"
 mkdir -p "$work/is_a_folder"
 status=$(run_stage "$work/is_a_folder" "$work/c3.err" --events "$work/c3.jsonl")
 if [ "$status" -eq 0 ] || [ "$status" -ge 128 ]; then fail "(c) --out a folder: exit $status"; fi
