@@ -102,12 +102,17 @@ def file_digest(path):
 
 
 @contextlib.contextmanager
-def locked(path):
-    """Exclusive lock on path (a side file): one process runs a given job at a time."""
+def locked(path, wait=True):
+    """Exclusive lock on path (a side file): one process runs a given job at a time. Yields
+    whether the lock is held; with wait=False it is not when another process holds it."""
     with open(path, "a+", encoding="utf-8") as f:
-        fcntl.flock(f, fcntl.LOCK_EX)
         try:
-            yield
+            fcntl.flock(f, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
         finally:
             fcntl.flock(f, fcntl.LOCK_UN)
 
@@ -298,12 +303,15 @@ class Bench:
     def run_dir(self, s, test):
         return os.path.join(self.out, "runs", "%s-%s-%s" % (test, s.name, self.basis))
 
-    def run_test(self, s, test):
-        """Runs one test of one setting unless its result is there; returns the result."""
+    def run_test(self, s, test, wait=True):
+        """Runs one test of one setting unless its result is there; returns the result, or
+        None when wait is False and another invocation is running that test."""
         folder = self.run_dir(s, test)
         result_path = os.path.join(folder, "result.json")
         os.makedirs(os.path.dirname(folder), exist_ok=True)
-        with locked(folder + ".lock"):
+        with locked(folder + ".lock", wait) as held:
+            if not held:
+                return None
             if os.path.exists(result_path):
                 with open(result_path, encoding="utf-8") as f:
                     result = json.load(f)
@@ -613,8 +621,19 @@ def main():
     log("%d settings, %d runs, %d at a time, into %s" % (len(settings), len(jobs), args.jobs,
                                                          bench.out))
     results = {}
+    # First the runs no other invocation is busy with, then wait for the ones that were.
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        futures = {pool.submit(bench.run_test, s, t): (s.name, t) for s, t in jobs}
+        futures = {pool.submit(bench.run_test, s, t, False): (s, t) for s, t in jobs}
+        busy = []
+        for f in concurrent.futures.as_completed(futures):
+            s, t = futures[f]
+            if f.result() is None:
+                busy.append((s, t))
+            else:
+                results[(s.name, t)] = f.result()
+        if busy:
+            log("waiting for %d runs another invocation is making" % len(busy))
+        futures = {pool.submit(bench.run_test, s, t): (s.name, t) for s, t in busy}
         for f in concurrent.futures.as_completed(futures):
             results[futures[f]] = f.result()
 
