@@ -7,6 +7,7 @@
 #                 and report; make -j2 for independent branches side by side
 #   make figures EXP=<name>   figures and report of runs/<name>/
 #   make reproduction         publish runs/paper's outcome into docs/reproduction/
+#   make seeds EXP=<name> SEEDS="1 2 3"   the DAG per specimen seed and the anisotropy spread
 PYTHON ?= /usr/bin/python3
 BUILD ?= build
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
@@ -17,7 +18,7 @@ EXPERIMENTS ?= experiments
 RUNS ?= runs
 BIN := $(BUILD)/bin
 
-.PHONY: all deps build test test-sanitize bench stress soak bench-accuracy reproduction clean format quick paper run-experiment
+.PHONY: all deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds clean format quick paper run-experiment
 
 all: quick
 
@@ -92,6 +93,18 @@ BENCH_ARGS ?=
 bench-accuracy: build
 	$(PYTHON) analysis/bench_accuracy.py --exp $(EXPERIMENTS)/$(BENCH_EXP).json --bin $(BIN) \
 	  --out $(BENCH_OUT) --grid $(BENCH_GRID) --jobs $(BENCH_JOBS) $(BENCH_ARGS)
+
+# Specimen-to-specimen spread (issue 7): the whole DAG, figures and report for every seed of
+# SEEDS (runs/<exp>-seed<n>/, numerics.seed overridden in every stage), then the table of the
+# anisotropy per seed with its noise floor: runs/<exp>-seeds.md.
+SEEDS ?= 1 2 3
+seeds: build
+	@for s in $(SEEDS); do \
+	  $(MAKE) --no-print-directory run-experiment EXP=$(EXP) SEED=$$s || exit 1; \
+	  $(MAKE) --no-print-directory figures-only EXP=$(EXP)-seed$$s || exit 1; \
+	done
+	$(PYTHON) analysis/seed_spread.py --runs $(foreach s,$(SEEDS),$(RUNS)/$(EXP)-seed$(s)) \
+	  --out $(RUNS)/$(EXP)-seeds.md
 
 # Publish a finished run's outcome (report, Figures 3-9, series, roses, event records, state
 # hashes; not the checkpoints) into REPRO_OUT: make reproduction [REPRO_EXP=paper].

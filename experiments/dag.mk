@@ -5,8 +5,12 @@
 # specimen -> consolidated -> { mono_cons_{pos,neg} ; a (cyclic) -> b -> c -> d -> e }
 # each of a..e -> recon_X -> mono_X_{pos,neg}
 
-R := $(RUNS)/$(EXP)
+# SEED=n runs the same experiment from another specimen seed (numerics.seed) into
+# runs/<exp>-seed<n>/, for the spread between specimens (make seeds).
+SEED ?=
+R := $(RUNS)/$(EXP)$(if $(SEED),-seed$(SEED))
 CONFIG := $(EXPERIMENTS)/$(EXP).json
+SEED_SET := $(if $(SEED),--set numerics.seed=$(SEED))
 P := $(R)/params
 STAGE_BINS := $(BIN)/dem-specimen $(BIN)/dem-consolidate $(BIN)/dem-cyclic $(BIN)/dem-shear
 
@@ -14,7 +18,7 @@ STAGE_BINS := $(BIN)/dem-specimen $(BIN)/dem-consolidate $(BIN)/dem-cyclic $(BIN
 # a stamp's time changes only when its content does.
 $(R)/dag.mk: $(CONFIG) scripts/experiment_stamps.py FORCE
 	@mkdir -p $(R)
-	@$(PYTHON) scripts/experiment_stamps.py $(CONFIG) $(R)
+	@$(PYTHON) scripts/experiment_stamps.py $(CONFIG) $(R) $(SEED)
 -include $(R)/dag.mk
 
 STATES := a $(BRANCHES)
@@ -26,32 +30,32 @@ experiment: $(CHECKPOINTS)
 FORCE:
 
 $(R)/specimen.h5: $(P)/specimen.json $(BIN)/dem-specimen
-	$(BIN)/dem-specimen --config $(CONFIG) --out $@
+	$(BIN)/dem-specimen --config $(CONFIG) $(SEED_SET) --out $@
 
 $(R)/consolidated.h5: $(R)/specimen.h5 $(P)/consolidation.json $(BIN)/dem-consolidate
-	$(BIN)/dem-consolidate --config $(CONFIG) --in $< --out $@ --section consolidation
+	$(BIN)/dem-consolidate --config $(CONFIG) $(SEED_SET) --in $< --out $@ --section consolidation
 
 $(R)/mono_cons_%.h5: $(R)/consolidated.h5 $(P)/monotonic.json $(BIN)/dem-shear
-	$(BIN)/dem-shear --config $(CONFIG) --in $< --out $@ --monotonic $(if $(filter pos,$*),+,-)
+	$(BIN)/dem-shear --config $(CONFIG) $(SEED_SET) --in $< --out $@ --monotonic $(if $(filter pos,$*),+,-)
 
 $(R)/a.h5: $(R)/consolidated.h5 $(P)/cyclic.json $(BIN)/dem-cyclic
-	$(BIN)/dem-cyclic --config $(CONFIG) --in $< --out $@
+	$(BIN)/dem-cyclic --config $(CONFIG) $(SEED_SET) --in $< --out $@
 
 # Branch X continues from the previous branch (the first from a) on to its residual strain.
 define branch_rule
 $(R)/$(1).h5: $(R)/$(BRANCH_FROM_$(1)).h5 $(P)/branches.json $(BIN)/dem-shear
-	$(BIN)/dem-shear --config $(CONFIG) --in $$< --out $$@ --to-strain $(BRANCH_STRAIN_$(1))
+	$(BIN)/dem-shear --config $(CONFIG) $(SEED_SET) --in $$< --out $$@ --to-strain $(BRANCH_STRAIN_$(1))
 endef
 $(foreach b,$(BRANCHES),$(eval $(call branch_rule,$(b))))
 
 $(R)/recon_%.h5: $(R)/%.h5 $(P)/reconsolidation.json $(BIN)/dem-consolidate
-	$(BIN)/dem-consolidate --config $(CONFIG) --in $< --out $@ --section reconsolidation
+	$(BIN)/dem-consolidate --config $(CONFIG) $(SEED_SET) --in $< --out $@ --section reconsolidation
 
 $(R)/mono_%_pos.h5: $(R)/recon_%.h5 $(P)/monotonic.json $(BIN)/dem-shear
-	$(BIN)/dem-shear --config $(CONFIG) --in $< --out $@ --monotonic +
+	$(BIN)/dem-shear --config $(CONFIG) $(SEED_SET) --in $< --out $@ --monotonic +
 
 $(R)/mono_%_neg.h5: $(R)/recon_%.h5 $(P)/monotonic.json $(BIN)/dem-shear
-	$(BIN)/dem-shear --config $(CONFIG) --in $< --out $@ --monotonic -
+	$(BIN)/dem-shear --config $(CONFIG) $(SEED_SET) --in $< --out $@ --monotonic -
 
 # Checkpoints are results: never delete them as intermediates.
 .SECONDARY:

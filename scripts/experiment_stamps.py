@@ -4,7 +4,8 @@
 Reads an experiment JSON and writes, under OUT/params/, one JSON file per stage group holding
 exactly the configuration sections that stage depends on. A file is rewritten only when its
 content changes, so make re-runs a stage (and its descendants) only when its own parameters
-changed. Also writes OUT/dag.mk with the branch list ([b]..[e]) for the Makefile.
+changed. Also writes OUT/dag.mk with the branch list ([b]..[e]) for the Makefile. An optional
+SEED replaces numerics.seed (the DAG passes it to every stage as an override).
 Standard library only.
 """
 import json
@@ -36,8 +37,8 @@ def write_if_changed(path, text):
 
 
 def main():
-    if len(sys.argv) != 3:
-        sys.exit("usage: experiment_stamps.py EXPERIMENT.json OUT_DIR")
+    if len(sys.argv) not in (3, 4):
+        sys.exit("usage: experiment_stamps.py EXPERIMENT.json OUT_DIR [SEED]")
     config_path, out = sys.argv[1], sys.argv[2]
     try:
         with open(config_path, encoding="utf-8") as f:
@@ -46,6 +47,14 @@ def main():
         sys.exit(f"experiment_stamps: {config_path}: {e}")
     if not isinstance(config, dict):
         sys.exit(f"experiment_stamps: {config_path}: not a JSON object")
+    if len(sys.argv) == 4:
+        try:
+            seed = int(sys.argv[3])
+        except ValueError:
+            sys.exit(f"experiment_stamps: SEED must be an integer, not {sys.argv[3]!r}")
+        if not isinstance(config.get("numerics"), dict):
+            sys.exit(f"experiment_stamps: {config_path}: no numerics section to set the seed in")
+        config["numerics"]["seed"] = seed
     os.makedirs(os.path.join(out, "params"), exist_ok=True)
     for group, sections in GROUPS.items():
         picked = {s: config.get(s) for s in sections}

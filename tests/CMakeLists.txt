@@ -42,3 +42,6 @@ endif()
 add_test(NAME analysis.report_helpers
          COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/report_helpers_test.py)
 set_tests_properties(analysis.report_helpers PROPERTIES LABELS analysis)
+add_test(NAME analysis.experiment_stamps
+         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/experiment_stamps_test.py)
+set_tests_properties(analysis.experiment_stamps PROPERTIES LABELS analysis)
