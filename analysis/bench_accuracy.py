@@ -22,8 +22,10 @@ runs reached. The liquefying half-cycle itself is left out of that RMS: its flow
 liquefaction N_liq = half-cycles completed before initial liquefaction / 2 (cycles, 0.5
 resolution), dN = N_liq - N_liq,ref, and the strain path to liquefaction.
 A setting's error is the larger of its two tests'; its wall time (s) the sum of the stages'
-own wall_s (events log). Chosen defaults: the fastest setting with error <= --tolerance and
-|dN| <= --max-dcycles.
+own wall_s (events log). A replica of the reference with a 5 % longer time step, a change
+that should not matter, measures the chaos floor of each test (its error and |dN|). Chosen
+defaults: the fastest setting whose monotonic and cyclic errors are each <= max(--tolerance,
+that test's floor) and whose |dN| <= max(--max-dcycles, the replica's).
 
 Outputs in --out: accuracy.csv (one row per setting), accuracy.png (wall time against error,
 Pareto front marked, inertial-mode runs with another marker), accuracy.json (the choice).
@@ -155,6 +157,10 @@ def build_grid(grid, defaults):
     dt0, rate0, ds0, skin0 = (defaults["dt_factor"], defaults["rate"],
                               defaults["density_scaling"], defaults["skin_fraction"])
     settings = [Setting(min(grid["dt_factor"]), min(grid["rate"]), 1.0, skin0, role="reference"),
+                # The reference again with a 5 % longer step, a change that should not matter:
+                # its difference from the reference is the floor below which an error is chaos.
+                Setting(1.05 * min(grid["dt_factor"]), min(grid["rate"]), 1.0, skin0,
+                        role="replica"),
                 Setting(dt0, rate0, ds0, skin0, role="default")]
     for dt in grid["dt_factor"]:
         settings.append(Setting(dt, rate0, ds0, skin0, varied="dt_factor"))
@@ -480,14 +486,31 @@ def analyse(bench, settings, results):
         row["cycles_to_liquefaction"] = n_liq
         row["strain_path_to_liquefaction"] = path_liq
         row["dcycles"] = n_liq - n_ref  # NaN when either did not liquefy
-        liq_ok = (math.isnan(n_ref) and math.isnan(n_liq)) or abs(row["dcycles"]) <= \
-            bench.args.max_dcycles
-        row["meets_tolerance"] = bool(ok and row["error"] <= bench.args.tolerance and liq_ok)
+        row["ok"] = ok
         rows.append(row)
+    floors = chaos_floors(rows)
+    for row in rows:
+        tol_mono = max(bench.args.tolerance, floors["mono"])
+        tol_cyclic = max(bench.args.tolerance, floors["cyclic"])
+        max_dn = max(bench.args.max_dcycles, floors["dcycles"])
+        liq_ok = (math.isnan(n_ref) and math.isnan(row["cycles_to_liquefaction"])) or \
+            abs(row["dcycles"]) <= max_dn
+        row["meets_tolerance"] = bool(row.pop("ok") and row["err_mono"] <= tol_mono and
+                                      row["err_cyclic"] <= tol_cyclic and liq_ok)
     front = set(pareto([(r["wall_s"], r["error"]) for r in rows]))
     for i, r in enumerate(rows):
         r["pareto"] = i in front
-    return rows, n_ref
+    return rows, n_ref, floors
+
+
+def chaos_floors(rows):
+    """The replica's errors (0 without one): what a change that should not matter does."""
+    replica = next((r for r in rows if r["role"] == "replica" and r["status"] == "ok"), None)
+    if replica is None:
+        return {"mono": 0.0, "cyclic": 0.0, "dcycles": 0.0, "replica": None}
+    dn = replica["dcycles"]
+    return {"mono": replica["err_mono"], "cyclic": replica["err_cyclic"],
+            "dcycles": 0.0 if math.isnan(dn) else abs(dn), "replica": replica["setting"]}
 
 
 def write_csv(path, rows):
@@ -640,7 +663,7 @@ def main():
     for r in results.values():
         if r["status"] == "ok":
             bench.extract_series(r)
-    rows, n_ref = analyse(bench, settings, results)
+    rows, n_ref, floors = analyse(bench, settings, results)
     write_csv(os.path.join(bench.out, "accuracy.csv"), rows)
     title = ("%s: monotonic to %g %%, cyclic CSR %g to liquefaction (reference %s, N_liq = %s)"
              % (bench.exp_name, 100 * args.strain, bench.csr, settings[0].name,
@@ -651,7 +674,8 @@ def main():
                                              "error", "dN", "flags"))
     for r in rows:
         flags = " ".join(f for f, on in (("pareto", r["pareto"]), ("ok<=tol", r["meets_tolerance"]),
-                                          (r["role"], r["role"] in ("reference", "default")))
+                                          (r["role"], r["role"] in ("reference", "replica",
+                                                                    "default")))
                          if on)
         print("%-34s %9.1f %9.2e %9.2e %9.2e %6s %s" % (
             r["setting"], r["wall_s"], r["err_mono"], r["err_cyclic"], r["error"],
@@ -677,12 +701,15 @@ def main():
         "target_inertial_number": chosen["target_inertial_number"],
         "error": chosen["error"], "wall_s": chosen["wall_s"],
         "tolerance": args.tolerance, "max_dcycles": args.max_dcycles,
+        "chaos_floor": floors,
         "reference": settings[0].name, "grid": args.grid, "experiment": bench.exp_name,
         "inertial_dominated_by_fixed": verdicts,
     }
     write_atomic(os.path.join(bench.out, "accuracy.json"), json.dumps(choice, indent=1) + "\n")
-    print("\nchosen defaults (fastest with error <= %g and |dN| <= %g): %s" % (
-        args.tolerance, args.max_dcycles, chosen["setting"]))
+    print("\nchaos floor (replica %s): monotonic %.2e, cyclic %.2e, |dN| %g" % (
+        floors["replica"], floors["mono"], floors["cyclic"], floors["dcycles"]))
+    print("chosen defaults (fastest with each test's error <= max(%g, its floor) and |dN| <= "
+          "max(%g, the floor's)): %s" % (args.tolerance, args.max_dcycles, chosen["setting"]))
     print("  numerics.dt_factor = %g, numerics.density_scaling = %g, numerics.skin_fraction = %g,"
           " rate_mode = %s, strain_rate = %g 1/s%s; error %.2e, wall %.1f s" % (
               chosen["dt_factor"], chosen["density_scaling"], chosen["skin_fraction"],
