@@ -261,10 +261,8 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
       write_diagnostic(spec, run, in_path, out_path, event);
     }
     // Where the output folder itself is missing, that was the error: there is no log to add to.
-    const std::filesystem::path log_folder =
-        std::filesystem::path(events_path).parent_path().empty()
-            ? std::filesystem::path(".")
-            : std::filesystem::path(events_path).parent_path();
+    std::filesystem::path log_folder = std::filesystem::path(events_path).parent_path();
+    if (log_folder.empty()) log_folder = ".";
     std::error_code folder_error;
     if (!std::filesystem::is_directory(log_folder, folder_error)) return 1;
     try {
