@@ -53,12 +53,13 @@ build: deps $(BUILD)/CMakeCache.txt
 test: build
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
 
-# The tools' tests (ProvenanceTools) run the stage binaries, which this build leaves out to
-# keep CI short; the unit tests are what the sanitizers check.
+# The tools' tests (ProvenanceTools) and the generation test (SpecimenGeneration, a few
+# thousand grain-steps of stage binaries) are left out to keep CI short; the unit tests are
+# what the sanitizers check.
 test-sanitize: deps
 	cmake -S . -B $(BUILD)-sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDEM_SANITIZE=ON
 	cmake --build $(BUILD)-sanitize -j $(JOBS) --target engine_tests pipeline_tests
-	ctest --test-dir $(BUILD)-sanitize --output-on-failure -j $(JOBS) -L "engine|pipeline" -E ProvenanceTools
+	ctest --test-dir $(BUILD)-sanitize --output-on-failure -j $(JOBS) -L "engine|pipeline" -E "ProvenanceTools|SpecimenGeneration"
 
 bench: build
 	$(PYTHON) bench/run_suite.py --bin $(BUILD)/bin/dem-bench --shared $(SHARED) --steps $(BENCH_STEPS)

@@ -158,6 +158,19 @@ def monotonic_anisotropy(tables, base, p0):
     return result
 
 
+STIFFNESS_STRAIN = 1e-3  # secant over the first 0.1 % of monotonic shear
+
+
+def initial_shear_stiffness(rows, sign):
+    """Secant shear stiffness (Pa) dtau/dgamma from the start of a monotonic stage to
+    |gamma| = STIFFNESS_STRAIN in the direction `sign`, both taken from the start's values; None
+    if the stage does not get there."""
+    gamma0, tau0 = float(rows["strain_zx"][0]), float(rows["tau"][0])
+    tau = tb.value_at_strain(np.asarray(rows["strain_zx"]) - gamma0, rows["tau"],
+                             sign * STIFFNESS_STRAIN)
+    return None if tau is None else (tau - tau0) / (sign * STIFFNESS_STRAIN)
+
+
 def sign_changes(points):
     """Residual strains where a quantity changes sign, by linear interpolation between
     neighbouring states sorted by residual strain. points: [(strain, value)]."""
@@ -322,6 +335,20 @@ def main():
                          f"{num(e50, '.4f')} / {num(e100, '.4f')}", "not given"))
     summary_rows.append(("C_c = (e₅₀ − e₁₀₀)/log₁₀2", num(cc, ".4f"),
                          "“comparable to Toyoura sand” (≈ 0.01, range 0.005–0.03, physics.md §5)"))
+
+    stiffness = []
+    for direction, sign in (("pos", 1.0), ("neg", -1.0)):
+        series = tables.series(f"mono_cons_{direction}")
+        mask = series.last_segment(prefix="monotonic") if series is not None else None
+        g = initial_shear_stiffness(series.rows(mask), sign) if mask is not None else None
+        stiffness.append(num(g * 1e-6 if g is not None else None, ".1f"))
+    summary_rows.append((f"secant shear stiffness over the first {STIFFNESS_STRAIN * 100:g} % of "
+                         "constant-volume shear after consolidation, + / − (MPa)",
+                         " / ".join(stiffness),
+                         "k_s tuned to Toyoura's initial tangent stiffness for e₀ 0.732–0.752 "
+                         "(no value given; small-strain G₀ ≈ 100 MPa at e 0.74, 100 kPa by "
+                         "Iwasaki et al. 1978 [recall], secants at 0.1 % are several times "
+                         "lower)"))
 
     # --- Cyclic shear --------------------------------------------------------------------
     p0 = tb.reference_pressure(tables)

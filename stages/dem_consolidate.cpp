@@ -6,6 +6,7 @@
 
 #include "dem/pipeline/config.hpp"
 #include "dem/pipeline/loading_loop.hpp"
+#include "dem/pipeline/stress_servo.hpp"
 
 using namespace dem;
 using namespace dem::pipeline;
@@ -49,20 +50,11 @@ void consolidate(StageRun& run) {
   while (!done) {
     loop.compute_forces();
     if (loop.steps() % servo_interval == 0) {
-      const StressState st = stress_state(s);
-      const Vec3 stiffness = affine_stiffness(s).cwiseMax(1e3 * target);
-      const double max_rate = std::min(max_rate_config, loop.quasi_static_rate(st.p));
-      BoundaryRates rates;
-      double worst = 0.0;
-      for (int a = 0; a < 3; ++a) {
-        const double error = st.sigma(a, a) - target;
-        if (std::abs(error) / target >= worst) last_worst_axis = a;
-        worst = std::max(worst, std::abs(error) / target);
-        // Extension-positive rate, compression-positive stress: compress while below target.
-        const double rate = alpha * error / (stiffness[a] * servo_time);
-        rates.normal[a] = std::clamp(rate, -max_rate, max_rate);
-      }
-      set_rates(s, rates, true);
+      const ServoReading reading =
+          servo_control_step(s, loop, target, alpha, servo_time, max_rate_config);
+      const StressState& st = reading.stress;
+      const double worst = reading.worst_error;
+      last_worst_axis = reading.worst_axis;
       if (initial_error < 0) initial_error = worst;
       last_stress = st;
       last_worst = worst;

@@ -1,7 +1,9 @@
 // dem-specimen: a specimen of three grain sizes between rough pebble walls with periodic
-// lateral boundaries, generated at the target void ratio (physics.md 3.3): random
-// non-overlapping placement as a loose gas, homogeneous isotropic compression with the
-// generation friction until e reaches the target, then relaxation at constant volume.
+// lateral boundaries (physics.md 3.3): random non-overlapping placement as a loose gas,
+// homogeneous isotropic compression with the generation friction until e reaches the target
+// (generation_target 'void_ratio') or the packing jams and carries generation_pressure
+// ('pressure': e then follows from the generation friction, the paper's calibration knob),
+// then relaxation at constant volume.
 // --from-csv imports a fully periodic packing instead.
 #include <algorithm>
 #include <cmath>
@@ -12,6 +14,7 @@
 #include "dem/pipeline/config.hpp"
 #include "dem/pipeline/loading_loop.hpp"
 #include "dem/pipeline/packing_csv.hpp"
+#include "dem/pipeline/stress_servo.hpp"
 
 using namespace dem;
 using namespace dem::pipeline;
@@ -116,6 +119,57 @@ void add_wall(System& s, uint64_t& next_id, double width, double z, double radiu
   s.walls.list.push_back(std::move(w));
 }
 
+// The first p' >= p_cap of a compressed dissipative gas is often a cluster that buckles a
+// moment later: hold p_cap with the consolidation servo (its gain, tolerance, equilibrium
+// criterion and hold) until the packing carries it in equilibrium, then e is the
+// generation's result.
+void hold_generation_pressure(StageRun& run, LoadingLoop& loop, double p_cap, double max_rate) {
+  System& s = run.system;
+  const nlohmann::json& c = run.config;
+  const double gain = number_at(c, "consolidation.gain");
+  const double tolerance = number_at(c, "consolidation.tolerance");
+  const double unbalanced_limit = number_at(c, "consolidation.unbalanced_ratio");
+  const uint64_t hold_steps = static_cast<uint64_t>(integer_at(c, "consolidation.hold_steps"));
+  const uint64_t max_steps = static_cast<uint64_t>(integer_at(c, "consolidation.max_steps"));
+  const uint64_t control_interval = 10;
+  const double control_time = control_interval * s.numerics.dt;
+  const uint64_t first = loop.steps();
+  uint64_t settled_since = 0;
+  double unbalanced = -1.0;
+  for (bool done = false; !done;) {
+    loop.compute_forces();
+    if (loop.steps() % control_interval == 0) {
+      const ServoReading r = servo_control_step(s, loop, p_cap, gain, control_time, max_rate);
+      settled_since = r.worst_error < tolerance ? settled_since + control_interval : 0;
+      if (settled_since >= hold_steps) {
+        unbalanced = measure(s).mean_unbalanced_ratio;
+        if (unbalanced < unbalanced_limit) {
+          loop.sample();
+          set_rates(s, BoundaryRates{}, true);
+          done = true;
+        }
+      }
+      if (loop.steps() % 1000 == 0) {
+        char detail[160];
+        std::snprintf(detail, sizeof detail,
+                      "holding p'=%.3f kPa (target %.3f): e=%.4f  worst axis error %.2f%%",
+                      r.stress.p / 1e3, p_cap / 1e3, s.volume() / s.grain_volume() - 1,
+                      100 * r.worst_error);
+        loop.progress().update(
+            0.6 + 0.2 * std::min(1.0, double(settled_since) / std::max<uint64_t>(hold_steps, 1)),
+            detail);
+      }
+    }
+    loop.advance();
+    if (!done && loop.steps() - first >= max_steps)
+      throw std::runtime_error(
+          "the generation servo did not reach equilibrium at specimen.generation_pressure = " +
+          std::to_string(p_cap) +
+          " Pa within consolidation.max_steps = " + std::to_string(max_steps) +
+          " steps (last unbalanced ratio " + std::to_string(unbalanced) + ")");
+  }
+}
+
 void generate(StageRun& run) {
   const nlohmann::json& c = run.config;
   const size_t n = static_cast<size_t>(integer_at(c, "specimen.n_grains"));
@@ -126,6 +180,7 @@ void generate(StageRun& run) {
   const bool walls = flag_at(c, "specimen.walls");
   const double pebble_d = number_at(c, "specimen.wall_pebble_diameter");
   const double p_cap = number_at(c, "specimen.generation_pressure");
+  const bool to_pressure = string_at(c, "specimen.generation_target") == "pressure";
   SplitMix64 rng{static_cast<uint64_t>(integer_at(c, "numerics.seed"))};
 
   const std::vector<size_t> counts = class_counts(n, d, f);
@@ -190,32 +245,47 @@ void generate(StageRun& run) {
   const double grain_volume = s.grain_volume();
   set_rates(s, BoundaryRates{Vec3::Constant(-rate), 0.0}, true);
   const double e_start = s.volume() / grain_volume - 1;
+  // Denser than any random packing of spheres: a compression that gets here never jammed.
+  const double e_never_jammed = 0.35;
   bool compressing = true;
   while (compressing) {
     loop.compute_forces();
     const double e = s.volume() / grain_volume - 1;
-    if (e <= e_target) {
-      loop.sample();
+    // In the pressure mode the stress is read often: the first p' >= p_cap hands over to the
+    // servo before the compression overshoots.
+    const bool read_stress = loop.steps() % (to_pressure ? 20 : 200) == 0;
+    const double p = read_stress ? stress_state(s).p : 0.0;
+    if (to_pressure ? read_stress && p >= p_cap : e <= e_target) {
+      if (!to_pressure) loop.sample();
       set_rates(s, BoundaryRates{}, true);
       compressing = false;
     } else if (loop.steps() % 200 == 0) {
-      const StressState st = stress_state(s);
-      // The gas's collisional pressure is of order p_cap at this rate by construction; a mean
-      // stress far above it means a frictional skeleton has jammed.
-      if (st.p > 20 * p_cap)
+      // In the void-ratio mode the gas's collisional pressure stays far below p_cap at this
+      // rate; a mean stress far above it means a frictional skeleton has jammed.
+      if (!to_pressure && p > 20 * p_cap)
         throw std::runtime_error(
             "the packing jammed at e = " + std::to_string(e) + " above the target " +
-            std::to_string(e_target) + " (p' = " + std::to_string(st.p) +
-            " Pa > 20 x specimen.generation_pressure): lower specimen.generation_mu");
+            std::to_string(e_target) + " (p' = " + std::to_string(p) +
+            " Pa > 20 x specimen.generation_pressure): lower specimen.generation_mu, or set "
+            "specimen.generation_target to 'pressure'");
+      if (to_pressure && e < e_never_jammed)
+        throw std::runtime_error(
+            "the packing reached e = " + std::to_string(e) +
+            " without jamming at specimen.generation_pressure = " + std::to_string(p_cap) + " Pa");
       char detail[128];
-      std::snprintf(detail, sizeof detail, "compressing: e=%.4f (target %.4f)  p'=%.2f kPa", e,
-                    e_target, st.p / 1e3);
-      loop.progress().update(0.8 * (e_start - e) / (e_start - e_target), detail);
+      std::snprintf(detail, sizeof detail, "compressing: e=%.4f (%s %.4f)  p'=%.2f kPa", e,
+                    to_pressure ? "expected near" : "target", e_target, p / 1e3);
+      loop.progress().update(
+          (to_pressure ? 0.6 : 0.8) * std::clamp((e_start - e) / (e_start - e_target), 0.0, 1.0),
+          detail);
     }
     loop.advance();
   }
-  // Relax at constant volume so that the collisions of the compression die out.
-  const uint64_t relax = static_cast<uint64_t>(integer_at(c, "specimen.relax_steps"));
+  if (to_pressure) hold_generation_pressure(run, loop, p_cap, rate);
+  // Relax at constant volume so that the collisions of the compression die out (the servo of
+  // the pressure mode already ended in equilibrium).
+  const uint64_t relax =
+      to_pressure ? 0 : static_cast<uint64_t>(integer_at(c, "specimen.relax_steps"));
   for (uint64_t k = 0; k < relax; ++k) {
     loop.compute_forces();
     if (k + 1 == relax) loop.sample();
@@ -228,6 +298,8 @@ void generate(StageRun& run) {
   run.extras.controller["strain_reference_m"] = shear_displacement(s);
   run.summary = {{"grains", n},
                  {"class_counts", counts},
+                 {"generation_target", to_pressure ? "pressure" : "void_ratio"},
+                 {"void_ratio_target", e_target},
                  {"width_m", s.cell.lengths.x()},
                  {"height_m", walls ? s.walls.gap() : s.cell.lengths.z()},
                  {"void_ratio", m.void_ratio},

@@ -513,12 +513,21 @@ Schema build_experiment_schema() {
       .at_least(0)
       .default_to(0.0);
   s.add("specimen.relax_steps", ValueType::integer,
-        "time steps of constant-volume relaxation after the compression (count)")
+        "time steps of constant-volume relaxation after the compression of generation_target "
+        "'void_ratio' (count)")
       .at_least(0)
       .default_to(20000);
+  s.add("specimen.generation_target", ValueType::string,
+        "where the generation's compression stops (text): 'void_ratio' at specimen.void_ratio "
+        "(a frictionless gas there is not jammed); 'pressure' when the jammed packing carries "
+        "specimen.generation_pressure in equilibrium (the consolidation section's servo settings), "
+        "its e set by specimen.generation_mu")
+      .one_of({"void_ratio", "pressure"})
+      .default_to("void_ratio");
   s.add("specimen.generation_pressure", ValueType::number,
         "mean stress that sets the generation's compression rate through "
-        "numerics.max_inertial_number; 20 times it during generation is an error (Pa)")
+        "numerics.max_inertial_number and, with generation_target 'pressure', where it stops; "
+        "with 'void_ratio', 20 times it during generation is an error (Pa)")
       .greater_than(0)
       .default_to(5e3);
   s.add("specimen.wall_pebble_diameter", ValueType::number,

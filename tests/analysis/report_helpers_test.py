@@ -29,6 +29,21 @@ class DominantArc(unittest.TestCase):
         self.assertEqual(report.arcs_text(start, end), "170–190° / 350–10°")
 
 
+class InitialShearStiffness(unittest.TestCase):
+    def test_linear_path_gives_its_slope_in_either_direction(self):
+        import numpy as np
+        gamma = np.linspace(0.0, 0.004, 9) + 0.01  # a stage that starts at gamma = 1 %
+        tau = 2e3 + 5e7 * (gamma - 0.01)  # and tau = 2 kPa
+        self.assertAlmostEqual(report.initial_shear_stiffness(
+            {"strain_zx": gamma, "tau": tau}, 1.0), 5e7, delta=1.0)
+        self.assertAlmostEqual(report.initial_shear_stiffness(
+            {"strain_zx": 2 * 0.01 - gamma, "tau": 2 * 2e3 - tau}, -1.0), 5e7, delta=1.0)
+
+    def test_short_stage_has_no_stiffness(self):
+        self.assertIsNone(report.initial_shear_stiffness(
+            {"strain_zx": [0.0, 0.0005], "tau": [0.0, 1.0]}, 1.0))
+
+
 class SignChanges(unittest.TestCase):
     def test_linear_crossing(self):
         self.assertAlmostEqual(report.sign_changes([(-0.03, -1.0), (-0.01, 1.0)])[0], -0.02)

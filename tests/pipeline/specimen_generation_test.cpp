@@ -1,0 +1,80 @@
+// Generation to a pressure (specimen.generation_target = "pressure"): the jammed packing is
+// held at generation_pressure by the consolidation servo until it is in equilibrium, so the
+// specimen carries that stress, and its void ratio follows from the generation friction.
+// Oracles: the servo's tolerance on the stress; and friction lets looser packings carry the
+// load with fewer contacts, between the isostatic limits 2d = 6 (frictionless) and d + 1 = 4
+// (infinite friction) per load-bearing grain (O'Hern et al. 2003; Silbert 2010).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "../analysis/tool_runner.hpp"
+#include "dem/measure.hpp"
+#include "dem/pipeline/checkpoint.hpp"
+#include "scenes.hpp"
+
+namespace dem::pipeline {
+namespace {
+
+using analysis::test::run_command;
+using analysis::test::tool;
+using nlohmann::json;
+
+constexpr double generation_pressure = 5e3;  // Pa
+constexpr double servo_tolerance = 5e-3;     // consolidation.tolerance's default
+
+// A fully periodic specimen (no walls, whose contacts would not count as grain contacts),
+// generated at friction mu.
+Measurements generate(const test::ScratchDir& dir, double mu) {
+  const json config = {
+      {"name", "generation"},
+      {"material", json::object()},
+      {"numerics", {{"sample_interval", 500}, {"max_inertial_number", 0.01}, {"threads", 1}}},
+      {"specimen",
+       {{"n_grains", 120},
+        {"walls", false},
+        {"generation_target", "pressure"},
+        {"generation_pressure", generation_pressure},
+        {"generation_mu", mu}}},
+      // A looser equilibrium than a consolidation's, which is not what is tested here.
+      {"consolidation", {{"unbalanced_ratio", 1e-3}, {"hold_steps", 500}}},
+      {"cyclic", {{"strain_rate", 5.0}}},
+      {"monotonic", {{"strain_rate", 5.0}}}};
+  const std::string name = "mu" + std::to_string(mu);
+  std::ofstream(dir.file(name + ".json")) << config.dump(2);
+  const std::string out = dir.file(name + ".h5");
+  const auto result =
+      run_command(tool("dem-specimen") + " --config " + dir.file(name + ".json") + " --out " + out,
+                  dir.path().string());
+  EXPECT_EQ(result.status, 0) << result.err;
+  if (result.status != 0) return {};
+  LoadedCheckpoint loaded = read_checkpoint(out);
+  loaded.system.compute_forces();
+  return measure(loaded.system);
+}
+
+TEST(SpecimenGeneration, FrictionLoosensThePackingAndLowersItsCoordination) {
+  test::ScratchDir dir;
+  const Measurements frictionless = generate(dir, 0.0);
+  const Measurements frictional = generate(dir, 0.5);
+  std::printf("[ info ] mu 0: e %.4f Z_m %.2f p %.0f Pa; mu 0.5: e %.4f Z_m %.2f p %.0f Pa\n",
+              frictionless.void_ratio, frictionless.mechanical_coordination, frictionless.p,
+              frictional.void_ratio, frictional.mechanical_coordination, frictional.p);
+  // The servo's tolerance, and a little for the forces evaluated once more on reloading.
+  for (const Measurements* m : {&frictionless, &frictional}) {
+    EXPECT_NEAR(m->p, generation_pressure, 2 * servo_tolerance * generation_pressure);
+    EXPECT_LT(m->mean_unbalanced_ratio, 1e-3);
+  }
+  EXPECT_GT(frictional.void_ratio, frictionless.void_ratio + 0.05);
+  EXPECT_GT(frictional.mechanical_coordination, 4.0);
+  EXPECT_LT(frictional.mechanical_coordination, frictionless.mechanical_coordination - 0.5);
+  EXPECT_LT(frictionless.mechanical_coordination, 6.5);
+}
+
+}  // namespace
+}  // namespace dem::pipeline
