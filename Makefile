@@ -7,6 +7,7 @@
 #                 and report; make -j2 for independent branches side by side
 #   make figures EXP=<name>   figures and report of runs/<name>/
 #   make reproduction         publish runs/paper's outcome into docs/reproduction/
+#   make rate-check EXP=<name>  the cyclic stage at half the rate, and the change it makes
 #   make seeds EXP=<name> SEEDS="1 2 3"   the DAG per specimen seed and the anisotropy spread
 PYTHON ?= /usr/bin/python3
 BUILD ?= build
@@ -18,7 +19,7 @@ EXPERIMENTS ?= experiments
 RUNS ?= runs
 BIN := $(BUILD)/bin
 
-.PHONY: all deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds clean format quick paper run-experiment
+.PHONY: all deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds rate-check clean format quick paper run-experiment
 
 all: quick
 
@@ -96,6 +97,12 @@ bench-accuracy: build
 	  --out $(BENCH_OUT) --grid $(BENCH_GRID) --jobs $(BENCH_JOBS) $(BENCH_ARGS)
 
 # Specimen-to-specimen spread (issue 7): the whole DAG, figures and report for every seed of
+# The cyclic stage again at half cyclic.strain_rate from the same consolidated state, and the
+# change of the stress path (runs/<exp>/rate-check/rate_check.md, in the report).
+rate-check: build
+	$(PYTHON) analysis/rate_check.py --run $(RUNS)/$(EXP) --config $(EXPERIMENTS)/$(EXP).json \
+	  --bin $(BUILD)/bin
+
 # SEEDS (runs/<exp>-seed<n>/, numerics.seed overridden in every stage), then the table of the
 # anisotropy per seed with its noise floor: runs/<exp>-seeds.md.
 SEEDS ?= 1 2 3

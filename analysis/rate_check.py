@@ -2,15 +2,19 @@
 """Rate-convergence check of the cyclic stage (issue 7): the same cyclic shear from the same
 consolidated state at a rate and at half of it, compared on the clock of cycles.
 
-Inputs are dem-series CSVs of the two cyclic checkpoints (`dem-series X.h5 --csv OUT`). Printed
-and written as Markdown: per run the rate, the largest inertial number, the cycles to initial
+`make rate-check EXP=<name>` runs it on runs/<name>/: dem-cyclic again from consolidated.h5
+with cyclic.strain_rate halved (into rate-check/a_half_rate.h5, skipped if it is there), then
+dem-series of both cyclic checkpoints, then the comparison, written as Markdown to
+rate-check/rate_check.md (which the report includes). Printed and written: per run the rate, the largest inertial number, the cycles to initial
 liquefaction (p' < 0.05 p'0, report.py's definition) and the residual strain at the end; then
 the change of the effective stress path: the RMS and largest difference of p'(N) and tau(N) over
 the cycles both runs cover before the first of them liquefies, normalised by p'0, and the same
 over the whole common range.
 """
 import argparse
+import json
 import os
+import subprocess
 import sys
 
 import numpy as np
@@ -55,31 +59,57 @@ def path_difference(a, ra, b, rb, p0, until):
     return out
 
 
+def run(command):
+    print("rate_check: " + " ".join(command), file=sys.stderr, flush=True)
+    subprocess.run(command, check=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--reference", required=True, help="series CSV of the cyclic stage at the rate")
-    ap.add_argument("--halved", required=True, help="series CSV of the same stage at half the rate")
-    ap.add_argument("--p0", type=float, required=True, help="consolidation stress p'0 (Pa)")
-    ap.add_argument("--out", required=True, help="Markdown file to write")
+    ap.add_argument("--run", required=True, help="run folder (runs/<exp>) with a.h5, consolidated.h5")
+    ap.add_argument("--config", required=True, help="the experiment's JSON file")
+    ap.add_argument("--bin", required=True, help="folder of the stage and tool executables")
     args = ap.parse_args()
 
-    ra, rb = cyclic_rows(args.reference), cyclic_rows(args.halved)
-    a, b = describe(ra, args.p0), describe(rb, args.p0)
+    with open(args.config) as f:
+        rate = float(json.load(f)["cyclic"]["strain_rate"])
+    out_dir = os.path.join(args.run, "rate-check")
+    os.makedirs(out_dir, exist_ok=True)
+    halved = os.path.join(out_dir, "a_half_rate.h5")
+    if not os.path.exists(halved):
+        run([os.path.join(args.bin, "dem-cyclic"), "--config", args.config,
+             "--in", os.path.join(args.run, "consolidated.h5"), "--out", halved,
+             "--events", os.path.join(out_dir, "events.jsonl"),
+             "--set", f"cyclic.strain_rate={rate / 2!r}"])
+    csv = {}
+    for name, checkpoint in (("reference", os.path.join(args.run, "a.h5")), ("halved", halved)):
+        csv[name] = os.path.join(out_dir, f"{name}.series.csv")
+        run([os.path.join(args.bin, "dem-series"), checkpoint, "--csv", csv[name],
+             "--json", os.path.join(out_dir, f"{name}.lineage.json")])
+    with open(os.path.join(out_dir, "reference.lineage.json")) as f:
+        p0 = float(json.load(f)["controller"]["p0"])
+
+    ra, rb = cyclic_rows(csv["reference"]), cyclic_rows(csv["halved"])
+    a, b = describe(ra, p0), describe(rb, p0)
     liquefied = [x["cycles_to_liquefaction"] for x in (a, b) if x["cycles_to_liquefaction"]]
     common = min(a["cycles"], b["cycles"])
     before = min(liquefied + [common])
-    pre = path_difference(a, ra, b, rb, args.p0, before)
-    whole = path_difference(a, ra, b, rb, args.p0, common)
+    pre = path_difference(a, ra, b, rb, p0, before)
+    whole = path_difference(a, ra, b, rb, p0, common)
 
     def fmt(value, spec):
         return "—" if value is None else format(value, spec)
 
     lines = [
+        f"The cyclic stage run twice from `consolidated.h5`: at the experiment's "
+        f"cyclic.strain_rate = {rate:g} 1/s (`a.h5`) and at {rate / 2:g} 1/s "
+        "(`rate-check/a_half_rate.h5`, `make rate-check`).",
+        "",
         "| run | shear rate (1/s) | max inertial number | cycles to initial liquefaction | "
         "residual γ at the end (%) |",
         "|---|---|---|---|---|",
     ]
-    for name, x in (("reference", a), ("half rate", b)):
+    for name, x in (("experiment rate", a), ("half rate", b)):
         lines.append(
             f"| {name} | {fmt(x['rate'], '.3g')} | {fmt(x['max_inertial'], '.2e')} | "
             f"{fmt(x['cycles_to_liquefaction'], '.2f')} | {100 * x['residual_strain']:+.2f} |"
@@ -96,10 +126,11 @@ def main():
         f"{whole['tau'][0]:.3f} | {whole['tau'][1]:.3f} |",
     ]
     text = "\n".join(lines) + "\n"
-    tmp = args.out + ".tmp"
+    out = os.path.join(out_dir, "rate_check.md")
+    tmp = out + ".tmp"
     with open(tmp, "w") as f:
         f.write(text)
-    os.replace(tmp, args.out)
+    os.replace(tmp, out)
     print(text, end="")
     return 0
 

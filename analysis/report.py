@@ -238,6 +238,49 @@ def arcs_text(start, end):
     return f"{arc_text(start, end)} / {arc_text(start + 180, end + 180)}"
 
 
+def write_calibration(w, tables_folder, experiment, specimen):
+    """The calibration section: the contact law and generation settings the run used (from its
+    parameter stamps, runs/<exp>/params/), the experiment's calibration notes
+    (experiments/<exp>.calibration.md) and the rate check (rate-check/rate_check.md)."""
+    run_folder = os.path.dirname(os.path.abspath(tables_folder))
+    stamp = os.path.join(run_folder, "params", "specimen.json")
+    w("## Calibration (paper §2.3)")
+    w("")
+    if os.path.exists(stamp):
+        with open(stamp) as f:
+            params = json.load(f)
+        m, g = params.get("material", {}), params.get("specimen", {})
+        law = ", ".join(f"{k} = {m[k]:g}" for k in ("kn", "ks", "mu", "mu_r", "beta_n", "beta_s")
+                        if k in m)
+        w(f"Contact law used (SI; Table 1: kn = 3.3e4 N/m, ks = 1.65e4 N/m, μ = 0.36, μ_r = 0.25, "
+          f"β = 0.45): {law or 'defaults'}.")
+        w("")
+        target = g.get("generation_target", "void_ratio")
+        w(f"Specimen generation: generation_target = {target}, μ_gen = "
+          f"{g.get('generation_mu', 0.0):g}, μ_r,gen = {g.get('generation_mu_r', 0.0):g}, "
+          f"generation_pressure = {g.get('generation_pressure', 5e3):g} Pa → e before "
+          f"consolidation {num(specimen['void_ratio'], '.4f') if specimen else '–'} "
+          "(paper 0.743).")
+        w("")
+    notes = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "experiments",
+                         f"{experiment}.calibration.md")
+    if os.path.exists(notes):
+        with open(notes) as f:
+            w(f.read().rstrip())
+        w("")
+    w("### Loading rate")
+    w("")
+    w("The largest inertial number of every stage is in the checkpoint table above.")
+    w("")
+    rate = os.path.join(run_folder, "rate-check", "rate_check.md")
+    if os.path.exists(rate):
+        with open(rate) as f:
+            w(f.read().rstrip())
+    else:
+        w(f"No rate check for this run (`make rate-check EXP={experiment}` writes one).")
+    w("")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--tables", required=True)
@@ -484,6 +527,7 @@ def main():
     for quantity, ours, paper in summary_rows:
         w(f"| {quantity} | {ours} | {paper} |")
     w("")
+    write_calibration(w, args.tables, experiment, specimen)
     w("## Cyclic shear: definitions")
     w("")
     for paragraph in cyclic_text:
