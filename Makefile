@@ -104,14 +104,23 @@ rate-check: build
 	  --bin $(BUILD)/bin
 
 # SEEDS (runs/<exp>-seed<n>/, numerics.seed overridden in every stage), then the table of the
-# anisotropy per seed with its noise floor: runs/<exp>-seeds.md.
+# anisotropy per seed with its noise floor: runs/<exp>-seeds.md. SEED_SCOPE=cons runs only
+# what the noise floor needs (specimen, consolidation, both monotonic shears from it);
+# SEED_RUNS adds finished run folders of other seeds to the table (e.g. runs/paper, seed 1).
 SEEDS ?= 1 2 3
+SEED_SCOPE ?= all
+SEED_RUNS ?=
 seeds: build
 	@for s in $(SEEDS); do \
-	  $(MAKE) --no-print-directory run-experiment EXP=$(EXP) SEED=$$s || exit 1; \
+	  if [ "$(SEED_SCOPE)" = cons ]; then \
+	    $(MAKE) --no-print-directory EXP=$(EXP) SEED=$$s $(RUNS)/$(EXP)-seed$$s/mono_cons_pos.h5 \
+	      $(RUNS)/$(EXP)-seed$$s/mono_cons_neg.h5 || exit 1; \
+	  else \
+	    $(MAKE) --no-print-directory run-experiment EXP=$(EXP) SEED=$$s || exit 1; \
+	  fi; \
 	  $(MAKE) --no-print-directory figures-only EXP=$(EXP)-seed$$s || exit 1; \
 	done
-	$(PYTHON) analysis/seed_spread.py --runs $(foreach s,$(SEEDS),$(RUNS)/$(EXP)-seed$(s)) \
+	$(PYTHON) analysis/seed_spread.py --runs $(SEED_RUNS) $(foreach s,$(SEEDS),$(RUNS)/$(EXP)-seed$(s)) \
 	  --out $(RUNS)/$(EXP)-seeds.md
 
 # Publish a finished run's outcome (report, Figures 3-9, series, roses, event records, state
