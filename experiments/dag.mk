@@ -22,8 +22,11 @@ $(R)/dag.mk: $(CONFIG) scripts/experiment_stamps.py FORCE
 -include $(R)/dag.mk
 
 STATES := a $(BRANCHES)
-CHECKPOINTS := $(R)/specimen.h5 $(R)/consolidated.h5 $(R)/mono_cons_pos.h5 $(R)/mono_cons_neg.h5 \
-  $(foreach s,$(STATES),$(R)/$(s).h5 $(R)/recon_$(s).h5 $(R)/mono_$(s)_pos.h5 $(R)/mono_$(s)_neg.h5)
+# Listed critical path first: make -j starts the buildable targets in this order, so the
+# serial chain a -> b -> ... -> e never waits behind the branches that can run beside it.
+CHECKPOINTS := $(R)/specimen.h5 $(R)/consolidated.h5 $(foreach s,$(STATES),$(R)/$(s).h5) \
+  $(foreach s,$(STATES),$(R)/recon_$(s).h5 $(R)/mono_$(s)_pos.h5 $(R)/mono_$(s)_neg.h5) \
+  $(R)/mono_cons_pos.h5 $(R)/mono_cons_neg.h5
 
 .PHONY: experiment FORCE
 experiment: $(CHECKPOINTS)
