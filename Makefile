@@ -8,6 +8,7 @@
 #   make figures EXP=<name>   figures and report of runs/<name>/
 #   make reproduction         publish runs/paper's outcome into docs/reproduction/
 #   make rate-check EXP=<name>  the cyclic stage at half the rate, and the change it makes
+#   make liquefaction-check EXP=<name>  the cyclic stage continued until it liquefies
 #   make seeds EXP=<name> SEEDS="1 2 3"   the DAG per specimen seed and the anisotropy spread
 PYTHON ?= /usr/bin/python3
 BUILD ?= build
@@ -19,7 +20,7 @@ EXPERIMENTS ?= experiments
 RUNS ?= runs
 BIN := $(BUILD)/bin
 
-.PHONY: all deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds rate-check clean format quick paper run-experiment
+.PHONY: all deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds rate-check liquefaction-check clean format quick paper run-experiment
 
 all: quick
 
@@ -102,6 +103,17 @@ bench-accuracy: build
 rate-check: build
 	$(PYTHON) analysis/rate_check.py --run $(RUNS)/$(EXP) --config $(EXPERIMENTS)/$(EXP).json \
 	  --bin $(BUILD)/bin
+
+# The cyclic stage from the same consolidated state continued until initial liquefaction (at
+# most LIQ_CYCLES cycles), for a specimen that does not liquefy within cyclic.cycles: its event
+# (runs/<exp>/liquefaction-check/events.jsonl) gives the cycles to liquefaction in the report.
+LIQ_CYCLES ?= 60
+liquefaction-check: build
+	@mkdir -p $(RUNS)/$(EXP)/liquefaction-check
+	$(BIN)/dem-cyclic --config $(EXPERIMENTS)/$(EXP).json --in $(RUNS)/$(EXP)/consolidated.h5 \
+	  --out $(RUNS)/$(EXP)/liquefaction-check/a_$(LIQ_CYCLES)_cycles.h5 \
+	  --events $(RUNS)/$(EXP)/liquefaction-check/events.jsonl \
+	  --set cyclic.cycles=$(LIQ_CYCLES) --set cyclic.stop_at_liquefaction=true
 
 # SEEDS (runs/<exp>-seed<n>/, numerics.seed overridden in every stage), then the table of the
 # anisotropy per seed with its noise floor: runs/<exp>-seeds.md. SEED_SCOPE=cons runs only

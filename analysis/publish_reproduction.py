@@ -14,6 +14,8 @@ writes into --out (docs/reproduction/ for the paper run):
   hashes.txt         state hash of every checkpoint, for `dem-provenance verify` and for
                      comparing a re-run bit for bit
   stages.csv         stage, steps, wall time (s) and threads of every checkpoint's stage
+  rate-check/, liquefaction-check/   the side checks' event records (and the rate check's
+                     comparison and half-rate series), where the run has them
 The output folder is replaced as a whole (written beside it, then renamed), so a failure
 never leaves a half-published result.
 """
@@ -128,6 +130,20 @@ def main():
                 writer.writerow([s, event.get("stage"), event.get("steps"), event.get("wall_s"),
                                  event.get("threads"), event.get("start_utc"),
                                  event.get("end_utc"), rows.get(s, 0)])
+
+        # The side checks beside the DAG (make rate-check, make liquefaction-check): their
+        # event records, the rate check's comparison and the half-rate stage's own series, so
+        # their numbers in the report can be checked too.
+        for check, files in (("rate-check", ("events.jsonl", "rate_check.md")),
+                             ("liquefaction-check", ("events.jsonl",))):
+            for name in files:
+                source = os.path.join(run, check, name)
+                if os.path.exists(source):
+                    os.makedirs(os.path.join(staging, check), exist_ok=True)
+                    shutil.copy2(source, os.path.join(staging, check, name))
+        halved = os.path.join(run, "rate-check", "halved.series.csv")
+        if os.path.exists(halved):
+            own_segment(halved, os.path.join(staging, "rate-check", "a_half_rate.csv"))
 
         missing_events = sorted(set(states) - set(found))
         if os.path.isdir(out):

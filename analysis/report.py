@@ -238,6 +238,25 @@ def arcs_text(start, end):
     return f"{arc_text(start, end)} / {arc_text(start + 180, end + 180)}"
 
 
+def continued_liquefaction(tables_folder):
+    """What `make liquefaction-check` found (the cyclic stage continued until it liquefies), as
+    text for the report; None if it was not run."""
+    log = os.path.join(os.path.dirname(os.path.abspath(tables_folder)), "liquefaction-check",
+                       "events.jsonl")
+    if not os.path.exists(log):
+        return None
+    events = [json.loads(line) for line in open(log) if line.strip()]
+    done = [e for e in events if e.get("status") == "ok" and e.get("stage") == "cyclic"]
+    if not done:
+        return None
+    half_cycles = done[-1].get("summary", {}).get("half_cycles_to_initial_liquefaction", -1)
+    limit = done[-1].get("summary", {}).get("cycles")
+    if half_cycles is None or half_cycles < 0:
+        return f"not within {limit} cycles either (`make liquefaction-check`)"
+    return (f"continued (`make liquefaction-check`): initial liquefaction in half-cycle "
+            f"{half_cycles}, i.e. cycle {(half_cycles + 1) // 2}")
+
+
 def write_calibration(w, tables_folder, experiment, specimen):
     """The calibration section: the contact law and generation settings the run used (from its
     parameter stamps, runs/<exp>/params/), the experiment's calibration notes
@@ -416,6 +435,9 @@ def main():
                     f"γ = {pct(rows['strain_zx'][k])})")
         else:
             text = f"not reached (min p′/p′₀ = {liq['min_p_ratio']:.3f})"
+            continued = continued_liquefaction(args.tables)
+            if continued:
+                text += "; " + continued
         summary_rows.append(("cycles to initial liquefaction, p′ < 0.05 p′₀", text,
                              "not given (Toyoura simple shear at CSR 0.25: N_L ≈ 1–5)"))
         if liq["double_amplitude"] is not None:
