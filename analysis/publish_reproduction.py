@@ -14,6 +14,7 @@ writes into --out (docs/reproduction/ for the paper run):
   hashes.txt         state hash of every checkpoint, for `dem-provenance verify` and for
                      comparing a re-run bit for bit
   stages.csv         stage, steps, wall time (s) and threads of every checkpoint's stage
+  seeds.md           the anisotropy per specimen seed and its noise floor (make seeds), if any
   rate-check/, liquefaction-check/   the side checks' event records (and the rate check's
                      comparison and half-rate series), where the run has them
 The output folder is replaced as a whole (written beside it, then renamed), so a failure
@@ -141,6 +142,9 @@ def main():
                 if os.path.exists(source):
                     os.makedirs(os.path.join(staging, check), exist_ok=True)
                     shutil.copy2(source, os.path.join(staging, check, name))
+        seeds = run + "-seeds.md"  # make seeds EXP=<exp> ... writes it beside the run folder
+        if os.path.exists(seeds):
+            shutil.copy2(seeds, os.path.join(staging, "seeds.md"))
         halved = os.path.join(run, "rate-check", "halved.series.csv")
         if os.path.exists(halved):
             own_segment(halved, os.path.join(staging, "rate-check", "a_half_rate.csv"))

@@ -583,6 +583,15 @@ def main():
           " → ".join(f"[{s}] {pct(g)}" for s, g in ordered) + ".")
         w("")
 
+    findings = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "experiments",
+                            f"{experiment}.findings.md")
+    if os.path.exists(findings):
+        w("## The paper's findings, one by one")
+        w("")
+        with open(findings) as f:
+            w(f.read().rstrip())
+        w("")
+
     w("## Figures")
     w("")
     index_path = os.path.join(args.figures, "index.json")
