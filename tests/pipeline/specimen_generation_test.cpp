@@ -36,7 +36,7 @@ Measurements generate(const test::ScratchDir& dir, double mu) {
       {"material", json::object()},
       {"numerics", {{"sample_interval", 500}, {"max_inertial_number", 0.01}, {"threads", 1}}},
       {"specimen",
-       {{"n_grains", 120},
+       {{"n_grains", 80},
         {"walls", false},
         {"generation_target", "pressure"},
         {"generation_pressure", generation_pressure},
