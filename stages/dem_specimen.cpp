@@ -2,8 +2,8 @@
 // lateral boundaries (physics.md 3.3): random non-overlapping placement as a loose gas,
 // homogeneous isotropic compression with the generation friction until e reaches the target
 // (generation_target 'void_ratio') or the packing jams and carries generation_pressure
-// ('pressure': e then follows from the generation friction, the paper's calibration knob),
-// then relaxation at constant volume.
+// ('pressure': e then follows from the generation friction, the paper's calibration knob).
+// The void-ratio mode then relaxes at constant volume; the pressure mode ends in equilibrium.
 // --from-csv imports a fully periodic packing instead.
 #include <algorithm>
 #include <cmath>
