@@ -5,8 +5,9 @@ consolidated state at a rate and at half of it, compared on the clock of cycles.
 `make rate-check EXP=<name>` runs it on runs/<name>/: dem-cyclic again from consolidated.h5
 with cyclic.strain_rate halved (into rate-check/a_half_rate.h5, skipped if it is there), then
 dem-series of both cyclic checkpoints, then the comparison, written as Markdown to
-rate-check/rate_check.md (which the report includes). Printed and written: per run the rate, the largest inertial number, the cycles to initial
-liquefaction (p' < 0.05 p'0, report.py's definition) and the residual strain at the end; then
+rate-check/rate_check.md (which the report includes). Printed and written: per run the rate,
+the largest inertial number, the cycles to initial liquefaction (p' < 0.05 p'0, report.py's
+definition) and the residual strain at the end; then
 the change of the effective stress path: the RMS and largest difference of p'(N) and tau(N) over
 the cycles both runs cover before the first of them liquefies, normalised by p'0, and the same
 over the whole common range.
@@ -97,9 +98,6 @@ def main():
     pre = path_difference(a, ra, b, rb, p0, before)
     whole = path_difference(a, ra, b, rb, p0, common)
 
-    def fmt(value, spec):
-        return "—" if value is None else format(value, spec)
-
     lines = [
         f"The cyclic stage run twice from `consolidated.h5`: at the experiment's "
         f"cyclic.strain_rate = {rate:g} 1/s (`a.h5`) and at {rate / 2:g} 1/s "
@@ -111,8 +109,8 @@ def main():
     ]
     for name, x in (("experiment rate", a), ("half rate", b)):
         lines.append(
-            f"| {name} | {fmt(x['rate'], '.3g')} | {fmt(x['max_inertial'], '.2e')} | "
-            f"{fmt(x['cycles_to_liquefaction'], '.2f')} | {100 * x['residual_strain']:+.2f} |"
+            f"| {name} | {report.num(x['rate'], '.3g')} | {report.num(x['max_inertial'], '.2e')} | "
+            f"{report.num(x['cycles_to_liquefaction'], '.2f')} | {100 * x['residual_strain']:+.2f} |"
         )
     lines += [
         "",
