@@ -74,7 +74,7 @@ GrainContacts grain_contacts(const dem::System& loaded) {
   GrainContacts out;
   out.grains = particles.grain_count();
   for (size_t c = 0; c < pairs.size(); ++c) {
-    const dem::ContactHistory& history = pairs.history[c];
+    const dem::ContactHistory history = pairs.history(c);
     if (!history.active || !(pairs.normal_spring[c] > 0.0)) continue;
     if (particles.kind[pairs.p1[c]] != dem::Kind::grain ||
         particles.kind[pairs.p2[c]] != dem::Kind::grain)

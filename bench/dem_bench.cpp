@@ -23,6 +23,7 @@ namespace {
 struct Run {
   double wall_s;
   double mean_contacts;
+  double mean_pairs;  // in the neighbour list, touching or not
   uint64_t rebuilds;
 };
 
@@ -34,7 +35,7 @@ double median(std::vector<double> v) {
 
 size_t active_contacts(const dem::System& s) {
   size_t n = 0;
-  for (const auto& h : s.pairs.history) n += h.active;
+  for (size_t c = 0; c < s.pairs.size(); ++c) n += s.pairs.active(c);
   return n;
 }
 
@@ -46,7 +47,7 @@ Run run_once(const dem::System& loaded, uint64_t steps, double rate) {
   s.add_affine_velocity(dem::Vec3::Zero(), rate);
   // Contacts are counted between timed chunks, as the mean over the run.
   const uint64_t chunks = std::min<uint64_t>(20, std::max<uint64_t>(1, steps));
-  double wall = 0.0, contact_sum = 0.0;
+  double wall = 0.0, contact_sum = 0.0, pair_sum = 0.0;
   uint64_t done = 0;
   const uint64_t rebuilds0 = s.rebuild_count;
   for (uint64_t c = 0; c < chunks; ++c) {
@@ -56,8 +57,9 @@ Run run_once(const dem::System& loaded, uint64_t steps, double rate) {
     wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     done += n;
     contact_sum += static_cast<double>(active_contacts(s));
+    pair_sum += static_cast<double>(s.pairs.size());
   }
-  return {wall, contact_sum / chunks, s.rebuild_count - rebuilds0};
+  return {wall, contact_sum / chunks, pair_sum / chunks, s.rebuild_count - rebuilds0};
 }
 
 }  // namespace
@@ -119,7 +121,7 @@ int main(int argc, char** argv) {
                    loaded.numerics.dt, loaded.numerics.dt / critical, critical);
 
     std::vector<double> per_particle, per_contact, walls;
-    double contacts = 0;
+    double contacts = 0, pairs = 0;
     uint64_t rebuilds = 0;
     for (int r = 0; r < repeats; ++r) {
       const Run run = run_once(loaded, steps, rate);
@@ -128,6 +130,7 @@ int main(int argc, char** argv) {
       per_contact.push_back(ns / run.mean_contacts);
       walls.push_back(run.wall_s);
       contacts = run.mean_contacts;
+      pairs = run.mean_pairs;
       rebuilds = run.rebuilds;
     }
     const auto [pp_min, pp_max] = std::minmax_element(per_particle.begin(), per_particle.end());
@@ -143,6 +146,7 @@ int main(int argc, char** argv) {
                             {"ns_per_contact_step_min", *pc_min},
                             {"ns_per_contact_step_max", *pc_max},
                             {"contacts", contacts},
+                            {"pairs", pairs},
                             {"steps", steps},
                             {"repeats", repeats},
                             {"wall_s", median(walls)},
@@ -155,9 +159,10 @@ int main(int argc, char** argv) {
       std::cout << out.dump(2) << "\n";
     } else {
       std::printf(
-          "%s: %zu particles, %.0f contacts (mean), %llu steps x %d repeats, %d threads, "
+          "%s: %zu particles, %.0f contacts in %.0f listed pairs (mean), %llu steps x %d repeats, "
+          "%d threads, "
           "features %s, energy ledger %s, %llu rebuilds, dt %.4g s (%.3f x critical)\n",
-          packing.c_str(), loaded.particles.size(), contacts,
+          packing.c_str(), loaded.particles.size(), contacts, pairs,
           static_cast<unsigned long long>(steps), repeats, threads, features.c_str(),
           energy.c_str(), static_cast<unsigned long long>(rebuilds), loaded.numerics.dt,
           loaded.numerics.dt / critical);

@@ -50,7 +50,7 @@ Vec3 affine_stiffness(const System& s) {
   const PairList& pl = s.pairs;
   Vec3 k = Vec3::Zero();
   for (size_t c = 0; c < pl.size(); ++c) {
-    if (!pl.history[c].active) continue;
+    if (!pl.active(c)) continue;
     const Vec3 l = p.x[pl.p2[c]] + s.cell.image_shift(pl.image[c]) - p.x[pl.p1[c]];
     const Vec3 n = l.normalized();
     k += s.material.kn * l.cwiseProduct(n).cwiseAbs2();

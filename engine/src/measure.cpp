@@ -13,7 +13,7 @@ inline void add_contact_strain_energy(const System& s, size_t c, double& sum) {
   const Particles& p = s.particles;
   const PairList& pl = s.pairs;
   const Material& mat = s.material;
-  const ContactHistory& h = pl.history[c];
+  const ContactHistory h = pl.history(c);
   const uint32_t i = pl.p1[c], j = pl.p2[c];
   const double fn = pl.normal_spring[c];
   sum += 0.5 * fn * fn / mat.kn;
@@ -39,7 +39,7 @@ MechanicalEnergy mechanical_energy(const System& s) {
   MechanicalEnergy out;
   const PairList& pl = s.pairs;
   for (size_t c = 0; c < pl.size(); ++c)
-    if (pl.history[c].active) add_contact_strain_energy(s, c, out.strain);
+    if (pl.active(c)) add_contact_strain_energy(s, c, out.strain);
   const Particles& p = s.particles;
   for (size_t i = 0; i < p.size(); ++i)
     if (p.kind[i] == Kind::grain) add_grain_kinetic_energy(s, i, out.kinetic);
@@ -71,7 +71,7 @@ Measurements measure(const System& s) {
   size_t fcount = 0;
   constexpr double tol = 1e-6;
   for (size_t c = 0; c < pl.size(); ++c) {
-    const ContactHistory& h = pl.history[c];
+    const ContactHistory h = pl.history(c);
     if (!h.active) continue;
     const uint32_t i = pl.p1[c], j = pl.p2[c];
     const Vec3 branch = p.x[j] + s.cell.image_shift(pl.image[c]) - p.x[i];
@@ -158,7 +158,7 @@ Mat3 love_stress(const System& s) {
   const PairList& pl = s.pairs;
   Mat3 love = Mat3::Zero();
   for (size_t c = 0; c < pl.size(); ++c) {
-    if (!pl.history[c].active) continue;
+    if (!pl.active(c)) continue;
     const uint32_t i = pl.p1[c], j = pl.p2[c];
     const Vec3 branch = p.x[j] + s.cell.image_shift(pl.image[c]) - p.x[i];
     const bool gi = p.kind[i] == Kind::grain, gj = p.kind[j] == Kind::grain;

@@ -83,7 +83,7 @@ std::optional<GuardTrip> check_overlaps(const System& s, const GuardLimits& limi
   double worst = limits.max_overlap_fraction;
   size_t worst_pair = pl.size();
   for (size_t c = 0; c < pl.size(); ++c) {
-    if (!pl.history[c].active) continue;
+    if (!pl.active(c)) continue;
     const uint32_t i = pl.p1[c], j = pl.p2[c];
     const double overlap = pl.normal_spring[c] / s.material.kn;  // m
     const double ratio = overlap / std::min(p.radius[i], p.radius[j]);

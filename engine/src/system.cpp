@@ -9,6 +9,7 @@
 #include <unordered_map>
 
 #include "batch_contact_kernel.hpp"
+#include "batch_memory.hpp"
 #include "dem/contact_kinematics.hpp"
 #include "dem/neighbor_search.hpp"
 
@@ -225,9 +226,9 @@ void System::sort_particles_spatially() {
 std::vector<StoredContact> System::stored_contacts() const {
   std::vector<StoredContact> out;
   for (size_t c = 0; c < pairs.size(); ++c)
-    if (pairs.history[c].active)
+    if (pairs.active(c))
       out.push_back(
-          {key_of(particles, pairs.p1[c], pairs.p2[c], pairs.image[c]), pairs.history[c]});
+          {key_of(particles, pairs.p1[c], pairs.p2[c], pairs.image[c]), pairs.history(c)});
   std::sort(out.begin(), out.end(),
             [](const StoredContact& a, const StoredContact& b) { return a.key < b.key; });
   return out;
@@ -283,9 +284,11 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
   pl.p2.resize(m);
   pl.image.resize(m);
   pl.constants.resize(m);
-  pl.history.assign(m, ContactHistory{});
-  pl.active.assign(m, 0);
-  pl.force.assign(m, Vec3::Zero());
+  pl.shear_force.assign_zero(m);
+  pl.rolling_moment.assign_zero(m);
+  pl.normal.assign_zero(m);
+  pl.flags.assign(m, 0);
+  pl.force.assign_zero(m);
   pl.normal_spring.assign(m, 0.0);
   size_t attached = 0;
   for (size_t f = 0; f < m; ++f) {
@@ -298,8 +301,7 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
     if (!known.empty()) {
       auto it = known.find(key_of(p, i, j, found[f].image));
       if (it != known.end()) {
-        pl.history[c] = it->second;
-        pl.active[c] = it->second.active;
+        pl.set_history(c, it->second);
         ++attached;
       }
     }
@@ -311,8 +313,8 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
   // Slots of the crossing pairs, filled in pair order so every reduction has a fixed order.
   const size_t first = pl.crossing_begin();
   const size_t crossing = m - first;
-  pl.moment1.assign(crossing, Vec3::Zero());
-  pl.moment2.assign(crossing, Vec3::Zero());
+  pl.moment1.assign_zero(crossing);
+  pl.moment2.assign_zero(crossing);
   pl.offset.assign(n + 1, 0);
   for (size_t c = first; c < m; ++c) {
     ++pl.offset[pl.p1[c] + 1];
@@ -341,28 +343,18 @@ bool System::needs_rebuild() const {
   return 2.0 * std::sqrt(max2) + drift > numerics.skin;
 }
 
-// What a touching pair gives besides its force: moments, heat and boundary work of the step.
-struct PairOutcome {
-  Vec3 moment1, moment2;
-  double slip_heat, rolling_heat, damping_heat;  // J
-  double boundary_work;                          // J, done by the image shift on this pair
-};
-
 namespace {
 
 // Crossing pairs are evaluated in chunks of a fixed size, so that their energy sums are added
 // in an order that does not depend on the thread count.
 constexpr uint32_t crossing_chunk = 2048;
 
-struct EnergySum {
+}  // namespace
+
+// Heat and boundary work of a range of pairs, added pair by pair in pair order (J).
+struct PairEnergySum {
   double slip = 0.0, rolling = 0.0, damping = 0.0, work = 0.0;
-  void add(const PairOutcome& o) {
-    slip += o.slip_heat;
-    rolling += o.rolling_heat;
-    damping += o.damping_heat;
-    work += o.boundary_work;
-  }
-  void add(const EnergySum& o) {
+  void add(const PairEnergySum& o) {
     slip += o.slip;
     rolling += o.rolling;
     damping += o.damping;
@@ -370,118 +362,126 @@ struct EnergySum {
   }
 };
 
-}  // namespace
-
-// Per-thread scratch of one range of pairs.
-struct RangeScratch {
-  std::vector<uint32_t> touching;  // pairs in overlap, in pair order
-};
-
-// Evaluates the pairs [begin, end): clears the ones that separated, runs the law on the touching
-// ones in batches, stores force and F_n^l per pair and hands each touching pair's force and
-// outcome to sink(c, force, outcome), in pair order.
-template <bool Track, class Law, class Sink>
-void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, RangeScratch& scratch,
-                            Sink&& sink) {
+// Evaluates the pairs [begin, end) in batches of consecutive pairs, touching or not: a
+// touching pair gets the law, a separated one a cleared history and zero results. Inner
+// pairs add their forces and moments straight onto the particles, in pair order; crossing
+// pairs store their moments for the per-particle pass.
+template <bool Track, bool Inner, class Law>
+void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEnergySum& sum) {
   using namespace batch;
   Particles& p = particles;
   PairList& pl = pairs;
-  const size_t first_crossing = pl.crossing_begin();
-  std::vector<uint32_t>& touching = scratch.touching;
-  touching.resize(end - begin);
-  size_t count = 0;
-  for (uint32_t c = begin; c < end; ++c) {
-    const uint32_t i = pl.p1[c], j = pl.p2[c];
-    const Image& k = pl.image[c];
-    const Vec3 d = (k != Image::Zero() ? Vec3(p.x[j] + cell.image_shift(k)) : p.x[j]) - p.x[i];
-    const double reach = p.radius[i] + p.radius[j];
-    const bool touch = d.squaredNorm() < reach * reach;
-    // Branch-free compaction: whether a pair touches is a coin toss for the branch predictor.
-    touching[count] = c;
-    count += touch;
-    if ((!touch) & (pl.active[c] != 0)) {
-      // Untouched pairs are already clear: only a separation costs stores.
-      pl.history[c] = ContactHistory{};
-      pl.active[c] = 0;
-      pl.force[c].setZero();
-      pl.normal_spring[c] = 0.0;
-      if (c >= first_crossing) {
-        pl.moment1[c - first_crossing].setZero();
-        pl.moment2[c - first_crossing].setZero();
-      }
-    }
-  }
-  touching.resize(count);
   const Coefficients coeff = coefficients(law);
   const double dt = numerics.dt;
-  for (size_t g = 0; g < count; g += lanes) {
-    Input in;
-    alignas(64) double buf[27][lanes];
-    for (int l = 0; l < lanes; ++l) {
-      const uint32_t c = touching[std::min(g + l, count - 1)];  // the tail repeats a pair
-      const uint32_t i = pl.p1[c], j = pl.p2[c];
-      const Image& k = pl.image[c];
-      const bool shifted = k != Image::Zero();
-      const Vec3 x2 = shifted ? Vec3(p.x[j] + cell.image_shift(k)) : p.x[j];
-      const Vec3 v2 = shifted ? Vec3(p.v[j] + cell.image_velocity(k)) : p.v[j];
-      const ContactHistory& h = pl.history[c];
-      const Vec3* vectors[] = {&p.x[i], &p.v[i],        &p.w[i],           &x2,      &v2,
-                               &p.w[j], &h.shear_force, &h.rolling_moment, &h.normal};
-      for (int q = 0; q < 9; ++q)
-        for (int a = 0; a < 3; ++a) buf[3 * q + a][l] = (*vectors[q])[a];
-      in.r1[l] = p.radius[i];
-      in.r2[l] = p.radius[j];
-      in.sqrt_mass[l] = pl.constants[c].sqrt_effective_mass;
-      in.rbar[l] = pl.constants[c].effective_radius;
-      in.active[l] = h.active ? -1 : 0;
-    }
-    auto load = [&](int q) -> V3 {
-      V3 r;
-      for (int l = 0; l < lanes; ++l) {
-        r.x[l] = buf[3 * q][l];
-        r.y[l] = buf[3 * q + 1][l];
-        r.z[l] = buf[3 * q + 2][l];
-      }
+  const uint32_t first_crossing = static_cast<uint32_t>(pl.crossing_begin());
+  const double* x = p.x.data()->data();
+  const double* v = p.v.data()->data();
+  const double* w = p.w.data()->data();
+  const double* constants = &pl.constants.data()->sqrt_effective_mass;
+  const int32_t* image = pl.image.data()->data();
+  // image_shift and image_velocity of Cell, term by term.
+  const Vec3& L = cell.lengths;
+  const bool le = cell.lees_edwards;
+  const Vec3& rate = cell.strain_rate;
+  vi lane_offset;
+  for (int l = 0; l < lanes; ++l) lane_offset[l] = l;
+
+  for (uint32_t g = begin; g < end; g += lanes) {
+    const int count = static_cast<int>(std::min<uint32_t>(lanes, end - g));
+    const bool full = count == lanes;
+    const vi pair = full ? vi{} + static_cast<int32_t>(g) + lane_offset : [&] {
+      vi r;
+      for (int l = 0; l < lanes; ++l) r[l] = static_cast<int32_t>(g + std::min(l, count - 1));
       return r;
+    }();
+    const vi i = full ? load_index(pl.p1.data() + g) : gather(pl.p1.data(), pair);
+    const vi j = full ? load_index(pl.p2.data() + g) : gather(pl.p2.data(), pair);
+
+    Input in;
+    in.x1 = gather3(x, i);
+    in.v1 = gather3(v, i);
+    in.w1 = gather3(w, i);
+    in.x2 = gather3(x, j);
+    in.v2 = gather3(v, j);
+    in.w2 = gather3(w, j);
+    const vi at_image = pair * 3;
+    const vi kxi = gather(image, at_image), kyi = gather(image + 1, at_image),
+             kzi = gather(image + 2, at_image);
+    typedef int64_t vl __attribute__((vector_size(lanes * sizeof(int64_t))));
+    const vm shifted = ((vl) __builtin_convertvector(kxi | kyi | kzi, vl)) != 0;
+    const vd kx = __builtin_convertvector(kxi, vd), ky = __builtin_convertvector(kyi, vd),
+             kz = __builtin_convertvector(kzi, vd);
+    const V3 shift = {kx * L.x() + (le ? kz * cell.shear_offset : vd{}), ky * L.y(), kz * L.z()};
+    const V3 image_velocity = {kx * rate.x() * L.x() + (le ? kz * cell.shear_rate * L.z() : vd{}),
+                               ky * rate.y() * L.y(), kz * rate.z() * L.z()};
+    in.x2 = select(shifted, in.x2 + shift, in.x2);
+    in.v2 = select(shifted, in.v2 + image_velocity, in.v2);
+    in.r1 = gather(p.radius.data(), i);
+    in.r2 = gather(p.radius.data(), j);
+    const vi at_constants = pair * 2;
+    in.sqrt_mass = gather(constants, at_constants);
+    in.rbar = gather(constants + 1, at_constants);
+    auto history = [&](const Vec3Columns& h) -> V3 {
+      return {load_column(h.x.data(), g, pair, full), load_column(h.y.data(), g, pair, full),
+              load_column(h.z.data(), g, pair, full)};
     };
-    in.x1 = load(0);
-    in.v1 = load(1);
-    in.w1 = load(2);
-    in.x2 = load(3);
-    in.v2 = load(4);
-    in.w2 = load(5);
-    in.shear_force = load(6);
-    in.rolling_moment = load(7);
-    in.old_normal = load(8);
+    in.shear_force = history(pl.shear_force);
+    in.rolling_moment = history(pl.rolling_moment);
+    in.old_normal = history(pl.normal);
+    for (int l = 0; l < lanes; ++l) in.active[l] = (pl.flags[pair[l]] & pair_active) ? -1 : 0;
+
+    const V3 d = in.x2 - in.x1;
+    const vd reach = in.r1 + in.r2;
+    const vm touch = dot(d, d) < reach * reach;
     Output out;
     evaluate<Law::has_rolling, Law::has_dashpots, Track>(coeff, dt, in, out);
-    const size_t valid = std::min<size_t>(lanes, count - g);
-    for (size_t l = 0; l < valid; ++l) {
-      const uint32_t c = touching[g + l];
-      ContactHistory& h = pl.history[c];
-      h.shear_force = Vec3(out.shear_force.x[l], out.shear_force.y[l], out.shear_force.z[l]);
-      h.rolling_moment =
-          Vec3(out.rolling_moment.x[l], out.rolling_moment.y[l], out.rolling_moment.z[l]);
-      h.normal = Vec3(out.normal.x[l], out.normal.y[l], out.normal.z[l]);
-      h.active = true;
-      pl.active[c] = 1;
-      h.slip = out.slip[l] != 0;
-      h.rolling_slip = out.rolling_slip[l] != 0;
-      const Vec3 force(out.force.x[l], out.force.y[l], out.force.z[l]);
-      pl.force[c] = force;
-      pl.normal_spring[c] = out.normal_spring[l];
-      PairOutcome o;
-      o.moment1 = Vec3(out.moment1.x[l], out.moment1.y[l], out.moment1.z[l]);
-      o.moment2 = Vec3(out.moment2.x[l], out.moment2.y[l], out.moment2.z[l]);
-      if constexpr (Track) {
-        o.slip_heat = out.slip_heat[l];
-        o.rolling_heat = out.rolling_heat[l];
-        o.damping_heat = out.damping_heat[l];
-        const Image& k = pl.image[c];
-        // The image moves with the cell: the power it feeds in is -F . v_image (F acts on 2).
-        o.boundary_work = k != Image::Zero() ? -force.dot(cell.image_velocity(k)) * dt : 0.0;
+
+    auto kept = [&](const V3& a) { return select(touch, a, zero3()); };
+    auto put = [&](Vec3Columns& column, uint32_t at, const V3& a) {
+      store_column(column.x.data(), at, a.x, count);
+      store_column(column.y.data(), at, a.y, count);
+      store_column(column.z.data(), at, a.z, count);
+    };
+    const V3 force = kept(out.force), moment1 = kept(out.moment1), moment2 = kept(out.moment2);
+    put(pl.shear_force, g, kept(out.shear_force));
+    put(pl.rolling_moment, g, kept(out.rolling_moment));
+    put(pl.normal, g, kept(out.normal));
+    put(pl.force, g, force);
+    store_column(pl.normal_spring.data(), g, select(touch, out.normal_spring, vd{}), count);
+    if constexpr (!Inner) {
+      put(pl.moment1, g - first_crossing, moment1);
+      put(pl.moment2, g - first_crossing, moment2);
+    }
+    for (int l = 0; l < count; ++l)
+      pl.flags[g + l] = touch[l]
+                            ? static_cast<uint8_t>(pair_active | (out.slip[l] ? pair_slip : 0) |
+                                                   (out.rolling_slip[l] ? pair_rolling_slip : 0))
+                            : uint8_t{0};
+
+    // Touching lanes only, in pair order: a separated pair adds nothing, not even a zero.
+    uint32_t touching = 0;
+    for (int l = 0; l < count; ++l) touching |= static_cast<uint32_t>(touch[l] != 0) << l;
+    if constexpr (Inner) {
+      for (uint32_t bits = touching; bits; bits &= bits - 1) {
+        const int l = __builtin_ctz(bits);
+        const uint32_t a = static_cast<uint32_t>(i[l]), b = static_cast<uint32_t>(j[l]);
+        const Vec3 f(force.x[l], force.y[l], force.z[l]);
+        p.force[a] -= f;
+        p.torque[a] += Vec3(moment1.x[l], moment1.y[l], moment1.z[l]);
+        p.force[b] += f;
+        p.torque[b] += Vec3(moment2.x[l], moment2.y[l], moment2.z[l]);
       }
-      sink(c, force, o);
+    }
+    if constexpr (Track) {
+      // The image moves with the cell: the power it feeds in is -F . v_image (F acts on 2).
+      const vd work = select(shifted, -dot(force, image_velocity) * dt, vd{});
+      for (uint32_t bits = touching; bits; bits &= bits - 1) {
+        const int l = __builtin_ctz(bits);
+        sum.slip += out.slip_heat[l];
+        sum.rolling += out.rolling_heat[l];
+        sum.damping += out.damping_heat[l];
+        sum.work += work[l];
+      }
     }
   }
 }
@@ -495,11 +495,10 @@ void System::compute_forces_with(const Law& law) {
   const uint32_t m = static_cast<uint32_t>(pl.size());
   const long chunks = static_cast<long>((m - first + crossing_chunk - 1) / crossing_chunk);
   const long n = static_cast<long>(p.size());
-  std::vector<EnergySum> block_energy(blocks), chunk_energy(chunks);
+  std::vector<PairEnergySum> block_energy(blocks), chunk_energy(chunks);
   const bool parallel_worth_it = m > parallel_threshold && blocks > 1;
 #pragma omp parallel if (parallel_worth_it)
   {
-    RangeScratch scratch;
     // Inner pairs: straight onto the particles of the block, in pair order. Static schedules
     // throughout: a thread then keeps the same blocks, crossing chunks and particles from
     // step to step, and their histories stay in its cache instead of crossing between cores.
@@ -509,30 +508,14 @@ void System::compute_forces_with(const Law& law) {
         p.force[i].setZero();
         p.torque[i].setZero();
       }
-      EnergySum sum;
-      evaluate_pairs<Track>(law, pl.pair_begin[b], pl.pair_begin[b + 1], scratch,
-                            [&](uint32_t c, const Vec3& force, const PairOutcome& o) {
-                              const uint32_t i = pl.p1[c], j = pl.p2[c];
-                              p.force[i] -= force;
-                              p.torque[i] += o.moment1;
-                              p.force[j] += force;
-                              p.torque[j] += o.moment2;
-                              if constexpr (Track) sum.add(o);
-                            });
-      block_energy[b] = sum;
+      evaluate_pairs<Track, true>(law, pl.pair_begin[b], pl.pair_begin[b + 1], block_energy[b]);
     }
     // Pairs across blocks: results per pair ...
 #pragma omp for schedule(static)
     for (long chunk = 0; chunk < chunks; ++chunk) {
       const uint32_t begin = first + static_cast<uint32_t>(chunk) * crossing_chunk;
-      EnergySum sum;
-      evaluate_pairs<Track>(law, begin, std::min(m, begin + crossing_chunk), scratch,
-                            [&](uint32_t c, const Vec3&, const PairOutcome& o) {
-                              pl.moment1[c - first] = o.moment1;
-                              pl.moment2[c - first] = o.moment2;
-                              if constexpr (Track) sum.add(o);
-                            });
-      chunk_energy[chunk] = sum;
+      evaluate_pairs<Track, false>(law, begin, std::min(m, begin + crossing_chunk),
+                                   chunk_energy[chunk]);
     }
     // ... then added per particle in pair order.
 #pragma omp for schedule(static)
@@ -557,9 +540,9 @@ void System::compute_forces_with(const Law& law) {
     }
   }
   if constexpr (Track) {
-    EnergySum total;
-    for (const EnergySum& e : block_energy) total.add(e);
-    for (const EnergySum& e : chunk_energy) total.add(e);
+    PairEnergySum total;
+    for (const PairEnergySum& e : block_energy) total.add(e);
+    for (const PairEnergySum& e : chunk_energy) total.add(e);
     energy.slip += total.slip;
     energy.rolling_slip += total.rolling;
     energy.damping += total.damping;

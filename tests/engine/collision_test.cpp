@@ -35,7 +35,7 @@ ImpactResult impact(const Material& m, double r1, double r2, double v_rel,
   bool started = false;
   for (int step = 0; step < 100000; ++step) {
     s.compute_forces();
-    const bool active = s.pairs.size() > 0 && s.pairs.history[0].active;
+    const bool active = s.pairs.size() > 0 && s.pairs.active(0);
     if (active) {
       started = true;
       ++touching;

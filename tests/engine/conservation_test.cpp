@@ -103,7 +103,7 @@ TEST(Momentum, FreeClusterConservesLinearAndAngularMomentumToRoundOff) {
   for (int step = 0; step < 20000; ++step) {
     s.run(1);
     if (step % 100 == 0)
-      for (const auto& h : s.pairs.history) contacts += h.active;
+      for (size_t c = 0; c < s.pairs.size(); ++c) contacts += s.pairs.active(c);
   }
   EXPECT_GT(contacts, 10u);
   EXPECT_LT((linear_momentum(s) - p0).norm(), 1e-12 * pscale);

@@ -130,9 +130,9 @@ Collision binary_collision(const Material& m, double v_n, double v_t,
   int after = 0;
   Vec3 n = Vec3::UnitX();  // the contact normal at the last step in contact
   const auto each = [&](const System& st) {
-    const bool active = st.pairs.size() > 0 && st.pairs.history[0].active;
+    const bool active = st.pairs.size() > 0 && st.pairs.active(0);
     if (active) {
-      n = st.pairs.history[0].normal;
+      n = st.pairs.normal[0];
       if (st.particles.id[st.pairs.p1[0]] != 0) n = -n;  // from grain 0 to grain 1
       touched = true;
       ++out.contact_steps;
@@ -193,7 +193,7 @@ TEST(Extremes, ZeroFrictionNeverCarriesShearForce) {
   double max_tangential = 0.0, max_force = 0.0;
   run_guarded(s, 300, [&](const System& st) {
     for (size_t c = 0; c < st.pairs.size(); ++c) {
-      const ContactHistory& h = st.pairs.history[c];
+      const ContactHistory h = st.pairs.history(c);
       if (!h.active) continue;
       ++contact_steps;
       ASSERT_EQ(h.shear_force.norm(), 0.0) << "pair " << c;
@@ -222,7 +222,8 @@ TEST(Extremes, RollingFrictionZeroHasNoRollingMoment) {
   prepare(s, 1e-5);
   size_t contact_steps = 0;
   run_guarded(s, 300, [&](const System& st) {
-    for (const ContactHistory& h : st.pairs.history) {
+    for (size_t c = 0; c < st.pairs.size(); ++c) {
+      const ContactHistory h = st.pairs.history(c);
       if (!h.active) continue;
       ++contact_steps;
       ASSERT_EQ(h.rolling_moment.norm(), 0.0);
@@ -303,7 +304,7 @@ TEST(Extremes, TwoGrainsThatNeverMeetKeepTheirKineticEnergyExactly) {
   prepare(s, 1e-5);
   const double k0 = mechanical_energy(s).kinetic;
   run_guarded(s, 400, [&](const System& st) {
-    for (const ContactHistory& h : st.pairs.history) ASSERT_FALSE(h.active);
+    for (size_t c = 0; c < st.pairs.size(); ++c) ASSERT_FALSE(st.pairs.active(c));
     ASSERT_EQ(mechanical_energy(st).kinetic, k0);
   });
 }
@@ -317,7 +318,7 @@ TEST(Extremes, GasWithoutContactsKeepsItsKineticEnergyExactly) {
   const double k0 = mechanical_energy(s).kinetic;
   ASSERT_GT(k0, 0.0);
   run_guarded(s, 300, [&](const System& st) {
-    for (const ContactHistory& h : st.pairs.history) ASSERT_FALSE(h.active);
+    for (size_t c = 0; c < st.pairs.size(); ++c) ASSERT_FALSE(st.pairs.active(c));
     ASSERT_EQ(mechanical_energy(st).kinetic, k0);
   });
 }
@@ -331,7 +332,7 @@ TEST(Extremes, PeriodicBoxThreeDiametersWideRuns) {
   prepare(s, 1e-5);
   s.compute_forces();
   size_t active = 0;
-  for (const ContactHistory& h : s.pairs.history) active += h.active;
+  for (size_t c = 0; c < s.pairs.size(); ++c) active += s.pairs.active(c);
   EXPECT_EQ(active, 27u * 6u / 2u) << "every grain touches its six neighbours";
   run_guarded(s, 400);
 }
@@ -345,7 +346,7 @@ TEST(Extremes, AllRattlersStayPut) {
   std::vector<Vec3> x0(s.particles.size());
   for (size_t i = 0; i < x0.size(); ++i) x0[s.particles.id[i]] = s.particles.x[i];
   run_guarded(s, 300, [&](const System& st) {
-    for (const ContactHistory& h : st.pairs.history) ASSERT_FALSE(h.active);
+    for (size_t c = 0; c < st.pairs.size(); ++c) ASSERT_FALSE(st.pairs.active(c));
   });
   if (HasFatalFailure()) return;
   for (size_t i = 0; i < x0.size(); ++i) {

@@ -58,10 +58,11 @@ TEST(Stress, HandBuiltPairWithShearForce) {
   s.numerics.skin = 1e-6;
   s.initialize();
   ASSERT_EQ(s.pairs.size(), 1u);
-  ContactHistory& h = s.pairs.history[0];
+  ContactHistory h;
   h.active = true;
   h.normal = n;
   h.shear_force = Vec3(2, -1, 0) * 1e-4;  // perpendicular to n: (2,-1,0).(1,2,2) = 0
+  s.pairs.set_history(0, h);
   s.compute_forces();
   const Measurements meas = measure(s);
   const Vec3 force = m.kn * overlap * n + h.shear_force;
@@ -97,10 +98,11 @@ TEST(Stress, RigidRotationOfAPrestressedClusterRotatesForcesAndStress) {
     r.particles.w[i] = q * s.particles.w[i];
   }
   for (size_t c = 0; c < r.pairs.size(); ++c) {
-    ContactHistory& h = r.pairs.history[c];
+    ContactHistory h = r.pairs.history(c);
     h.shear_force = q * h.shear_force;
     h.rolling_moment = q * h.rolling_moment;
     h.normal = q * h.normal;
+    r.pairs.set_history(c, h);
   }
   r.reference_positions = r.particles.x;  // the list holds the same pairs
   s.compute_forces();

@@ -25,7 +25,7 @@ System scene_in_motion(Boundary boundary) {
 // Index of a contact history in the pair list that is active (so stored_contacts() has it).
 size_t active_pair(const System& s) {
   for (size_t c = 0; c < s.pairs.size(); ++c)
-    if (s.pairs.history[c].active) return c;
+    if (s.pairs.active(c)) return c;
   ADD_FAILURE() << "the scene has no active contact";
   return 0;
 }
@@ -60,7 +60,7 @@ TEST(StateHash, IgnoresDerivedQuantities) {
   s.particles.torque.assign(s.particles.size(), Vec3(4, 5, 6));
   s.particles.inv_mass.assign(s.particles.size(), 123.0);
   s.particles.inv_inertia.assign(s.particles.size(), 456.0);
-  s.pairs.force.assign(s.pairs.size(), Vec3(7, 8, 9));
+  for (size_t c = 0; c < s.pairs.size(); ++c) s.pairs.force.set(c, Vec3(7, 8, 9));
   s.pairs.normal_spring.assign(s.pairs.size(), 1.0);
   s.walls.list[0].force_on_wall = Vec3(1, 1, 1);
   s.rebuild_count += 7;
@@ -107,23 +107,26 @@ TEST(StateHash, SeesTheSmallestChangeOfEveryPartOfTheState) {
        }},
       {"contact shear force",
        [](System& s) {
-         Vec3& f = s.pairs.history[active_pair(s)].shear_force;
-         f.x() = next_up(f.x());
+         std::vector<double>& f = s.pairs.shear_force.x;
+         const size_t c = active_pair(s);
+         f[c] = next_up(f[c]);
        }},
       {"contact rolling moment",
        [](System& s) {
-         Vec3& m = s.pairs.history[active_pair(s)].rolling_moment;
-         m.y() = next_up(m.y());
+         std::vector<double>& m = s.pairs.rolling_moment.y;
+         const size_t c = active_pair(s);
+         m[c] = next_up(m[c]);
        }},
       {"contact normal",
        [](System& s) {
-         Vec3& n = s.pairs.history[active_pair(s)].normal;
-         n.z() = next_up(n.z());
+         std::vector<double>& n = s.pairs.normal.z;
+         const size_t c = active_pair(s);
+         n[c] = next_up(n[c]);
        }},
-      {"contact slip flag", [](System& s) { s.pairs.history[active_pair(s)].slip ^= true; }},
+      {"contact slip flag", [](System& s) { s.pairs.flags[active_pair(s)] ^= pair_slip; }},
       {"contact rolling slip flag",
-       [](System& s) { s.pairs.history[active_pair(s)].rolling_slip ^= true; }},
-      {"contact deactivated", [](System& s) { s.pairs.history[active_pair(s)].active = false; }},
+       [](System& s) { s.pairs.flags[active_pair(s)] ^= pair_rolling_slip; }},
+      {"contact deactivated", [](System& s) { s.pairs.flags[active_pair(s)] &= ~pair_active; }},
       {"step", [](System& s) { s.step += 1; }},
       {"time", [](System& s) { s.time = next_up(s.time); }},
       {"dt", [](System& s) { s.numerics.dt = next_up(s.numerics.dt); }},

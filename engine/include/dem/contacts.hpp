@@ -39,6 +39,27 @@ struct StoredContact {
   ContactHistory history;
 };
 
+// One vector per pair, its components in three arrays: the force loop loads and stores the
+// x components of a batch of consecutive pairs with one instruction.
+struct Vec3Columns {
+  std::vector<double> x, y, z;
+  Vec3 operator[](size_t c) const { return {x[c], y[c], z[c]}; }
+  void set(size_t c, const Vec3& v) {
+    x[c] = v.x();
+    y[c] = v.y();
+    z[c] = v.z();
+  }
+  void assign_zero(size_t n) {
+    x.assign(n, 0.0);
+    y.assign(n, 0.0);
+    z.assign(n, 0.0);
+  }
+  size_t size() const { return x.size(); }
+};
+
+// ContactHistory's flags, one byte per pair.
+enum PairFlag : uint8_t { pair_active = 1, pair_slip = 2, pair_rolling_slip = 4 };
+
 // Pairs are grouped for a force evaluation whose summation order does not depend on the
 // thread count. The particles (sorted along a space-filling curve) are cut into a fixed number
 // of blocks of consecutive indices; the pairs with both particles in block b come first, block
@@ -49,18 +70,17 @@ struct PairList {
   std::vector<uint32_t> p1, p2;  // particle indices (id[p1] < id[p2], or p1 == p2)
   std::vector<Image> image;      // particle 2 is seen at x + H image
   std::vector<PairConstants> constants;
-  std::vector<ContactHistory> history;
-  // history[c].active, packed: the force loop scans it for every pair, and a byte per pair
-  // streams through the cache where a whole history would not.
-  std::vector<uint8_t> active;
-  // Results of the last force evaluation, per pair.
-  std::vector<Vec3> force;            // N, total contact force on particle 2 (1 gets -force)
-  std::vector<double> normal_spring;  // N, F_n^l (0 when not touching)
+  // The contact history of each pair (ContactHistory, in columns; zero when not active).
+  Vec3Columns shear_force, rolling_moment, normal;
+  std::vector<uint8_t> flags;  // PairFlag bits
+  // Results of the last force evaluation, per pair (zero when not touching).
+  Vec3Columns force;                  // N, total contact force on particle 2 (1 gets -force)
+  std::vector<double> normal_spring;  // N, F_n^l
   // Blocks: particles [particle_begin[b], particle_begin[b+1]) and their inner pairs
   // [pair_begin[b], pair_begin[b+1]); pairs from pair_begin.back() on cross blocks.
   std::vector<uint32_t> particle_begin, pair_begin;
   // Crossing pairs only (index c - crossing_begin()): moments of the last step.
-  std::vector<Vec3> moment1, moment2;  // N m, on particle 1 and on particle 2
+  Vec3Columns moment1, moment2;  // N m, on particle 1 and on particle 2
   // Per-particle slots into the crossing pairs, in pair order: the crossing pairs touching
   // particle p are slot[offset[p] .. offset[p+1]); a slot is 2*k + (0 if p is particle 1 else
   // 1), k = c - crossing_begin().
@@ -69,6 +89,25 @@ struct PairList {
   size_t size() const { return p1.size(); }
   size_t blocks() const { return particle_begin.empty() ? 0 : particle_begin.size() - 1; }
   size_t crossing_begin() const { return pair_begin.empty() ? 0 : pair_begin.back(); }
+
+  bool active(size_t c) const { return flags[c] & pair_active; }
+  ContactHistory history(size_t c) const {
+    ContactHistory h;
+    h.shear_force = shear_force[c];
+    h.rolling_moment = rolling_moment[c];
+    h.normal = normal[c];
+    h.active = flags[c] & pair_active;
+    h.slip = flags[c] & pair_slip;
+    h.rolling_slip = flags[c] & pair_rolling_slip;
+    return h;
+  }
+  void set_history(size_t c, const ContactHistory& h) {
+    shear_force.set(c, h.shear_force);
+    rolling_moment.set(c, h.rolling_moment);
+    normal.set(c, h.normal);
+    flags[c] = static_cast<uint8_t>((h.active ? pair_active : 0) | (h.slip ? pair_slip : 0) |
+                                    (h.rolling_slip ? pair_rolling_slip : 0));
+  }
 };
 
 }  // namespace dem

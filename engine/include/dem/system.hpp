@@ -12,7 +12,7 @@
 
 namespace dem {
 
-struct RangeScratch;
+struct PairEnergySum;
 
 struct NumericsSettings {
   double dt = 0.0;          // s, time step (see critical_time_step)
@@ -92,9 +92,8 @@ class System {
   void set_wall_kinematics();
   template <bool Track, class Law>
   void compute_forces_with(const Law& law);
-  template <bool Track, class Law, class Sink>
-  void evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, RangeScratch& scratch,
-                      Sink&& sink);
+  template <bool Track, bool Inner, class Law>
+  void evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEnergySum& sum);
 };
 
 // Critical time step estimate (s): per grain min(sqrt(m/k_tran), sqrt(I/k_rot)) with

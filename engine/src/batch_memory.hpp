@@ -1,0 +1,77 @@
+#pragma once
+// Moving the data of a batch of pairs between memory and the lanes of batch_contact_kernel.hpp:
+// contiguous loads and stores for columns of consecutive pairs, gathers for what lives with
+// the particles. Loads only: no lane ever changes a value, so the bits never depend on how
+// data reached the lane.
+#include <cstdint>
+#include <cstring>
+
+#include "batch_contact_kernel.hpp"
+
+#if defined(__AVX512F__) || defined(__AVX2__)
+#include <immintrin.h>
+#endif
+
+namespace dem::batch {
+
+typedef int32_t vi __attribute__((vector_size(lanes * sizeof(int32_t))));
+
+DEM_INLINE vd load(const double* a) {
+  vd r;
+  std::memcpy(&r, a, sizeof r);
+  return r;
+}
+DEM_INLINE void store(double* a, vd v) {
+  std::memcpy(a, &v, sizeof v);
+}
+DEM_INLINE vi load_index(const uint32_t* a) {
+  vi r;
+  std::memcpy(&r, a, sizeof r);
+  return r;
+}
+
+// base[index[l]] for every lane l.
+DEM_INLINE vd gather(const double* base, vi index) {
+#if defined(__AVX512F__)
+  // The masked form: the plain one reads an undefined source register (GCC warns).
+  return (vd)_mm512_mask_i32gather_pd(_mm512_setzero_pd(), 0xFF, (__m256i)index, base, 8);
+#elif defined(__AVX2__)
+  return (vd)_mm256_i32gather_pd(base, (__m128i)index, 8);
+#else
+  vd r;
+  for (int l = 0; l < lanes; ++l) r[l] = base[index[l]];
+  return r;
+#endif
+}
+DEM_INLINE vi gather(const int32_t* base, vi index) {
+  vi r;
+  for (int l = 0; l < lanes; ++l) r[l] = base[index[l]];
+  return r;
+}
+DEM_INLINE vi gather(const uint32_t* base, vi index) {
+  vi r;
+  for (int l = 0; l < lanes; ++l) r[l] = static_cast<int32_t>(base[index[l]]);
+  return r;
+}
+// The vector at base + 3 index[l] (an array of Vec3).
+DEM_INLINE V3 gather3(const double* base, vi index) {
+  const vi at = index * 3;
+  return {gather(base, at), gather(base + 1, at), gather(base + 2, at)};
+}
+
+// A column of pair values for the batch: loaded at once when the batch is a full run of
+// consecutive pairs from `first`, else pair by pair (`pair` repeats the last valid one).
+DEM_INLINE vd load_column(const double* column, uint32_t first, vi pair, bool full) {
+  return full ? load(column + first) : gather(column, pair);
+}
+
+// Stores lanes [0, count) of v at column[first ...].
+DEM_INLINE void store_column(double* column, uint32_t first, vd v, int count) {
+  if (count == lanes) {
+    store(column + first, v);
+    return;
+  }
+  for (int l = 0; l < count; ++l) column[first + l] = v[l];
+}
+
+}  // namespace dem::batch
