@@ -9,10 +9,13 @@
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "dem/measure.hpp"
 #include "dem/pipeline/packing_csv.hpp"
+#include "dem/pipeline/state_hash.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -25,6 +28,7 @@ struct Run {
   double mean_contacts;
   double mean_pairs;  // in the neighbour list, touching or not
   uint64_t rebuilds;
+  std::string state_hash;  // of the state after the run
 };
 
 double median(std::vector<double> v) {
@@ -59,7 +63,8 @@ Run run_once(const dem::System& loaded, uint64_t steps, double rate) {
     contact_sum += static_cast<double>(active_contacts(s));
     pair_sum += static_cast<double>(s.pairs.size());
   }
-  return {wall, contact_sum / chunks, pair_sum / chunks, s.rebuild_count - rebuilds0};
+  return {wall, contact_sum / chunks, pair_sum / chunks, s.rebuild_count - rebuilds0,
+          dem::pipeline::state_hash(s)};
 }
 
 }  // namespace
@@ -122,6 +127,7 @@ int main(int argc, char** argv) {
 
     std::vector<double> per_particle, per_contact, walls;
     double contacts = 0, pairs = 0;
+    std::string hash;
     uint64_t rebuilds = 0;
     for (int r = 0; r < repeats; ++r) {
       const Run run = run_once(loaded, steps, rate);
@@ -131,6 +137,10 @@ int main(int argc, char** argv) {
       walls.push_back(run.wall_s);
       contacts = run.mean_contacts;
       pairs = run.mean_pairs;
+      if (r > 0 && run.state_hash != hash)
+        throw std::runtime_error("repeat " + std::to_string(r) + " ended in another state (" +
+                                 run.state_hash + " after " + hash + "): not reproducible");
+      hash = run.state_hash;
       rebuilds = run.rebuilds;
     }
     const auto [pp_min, pp_max] = std::minmax_element(per_particle.begin(), per_particle.end());
@@ -147,6 +157,7 @@ int main(int argc, char** argv) {
                             {"ns_per_contact_step_max", *pc_max},
                             {"contacts", contacts},
                             {"pairs", pairs},
+                            {"state_hash", hash},
                             {"steps", steps},
                             {"repeats", repeats},
                             {"wall_s", median(walls)},
@@ -171,6 +182,7 @@ int main(int argc, char** argv) {
       std::printf("  ns per contact-step:  %.1f (min %.1f, max %.1f)\n", median(per_contact),
                   *pc_min, *pc_max);
       std::printf("  wall time per repeat: %.3f s\n", median(walls));
+      std::printf("  state hash after the run: %s\n", hash.c_str());
     }
   } catch (const std::exception& e) {
     std::cerr << "dem-bench: " << e.what() << "\n";

@@ -44,9 +44,15 @@ DEM_INLINE vd gather(const double* base, vi index) {
 #endif
 }
 DEM_INLINE vi gather(const int32_t* base, vi index) {
+#if defined(__AVX2__) && defined(__AVX512F__)
+  return (vi)_mm256_i32gather_epi32(base, (__m256i)index, 4);
+#elif defined(__AVX2__)
+  return (vi)_mm_i32gather_epi32(base, (__m128i)index, 4);
+#else
   vi r;
   for (int l = 0; l < lanes; ++l) r[l] = base[index[l]];
   return r;
+#endif
 }
 DEM_INLINE vi gather(const uint32_t* base, vi index) {
   vi r;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numbers>
 #include <sstream>
@@ -428,7 +429,13 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
     in.shear_force = history(pl.shear_force);
     in.rolling_moment = history(pl.rolling_moment);
     in.old_normal = history(pl.normal);
-    for (int l = 0; l < lanes; ++l) in.active[l] = (pl.flags[pair[l]] & pair_active) ? -1 : 0;
+    typedef uint8_t vb __attribute__((vector_size(lanes)));
+    vb flags;
+    if (full)
+      std::memcpy(&flags, pl.flags.data() + g, lanes);
+    else
+      for (int l = 0; l < lanes; ++l) flags[l] = pl.flags[pair[l]];
+    in.active = -__builtin_convertvector(flags & uint8_t{pair_active}, vm);
 
     const V3 d = in.x2 - in.x1;
     const vd reach = in.r1 + in.r2;
@@ -452,11 +459,13 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
       put(pl.moment1, g - first_crossing, moment1);
       put(pl.moment2, g - first_crossing, moment2);
     }
-    for (int l = 0; l < count; ++l)
-      pl.flags[g + l] = touch[l]
-                            ? static_cast<uint8_t>(pair_active | (out.slip[l] ? pair_slip : 0) |
-                                                   (out.rolling_slip[l] ? pair_rolling_slip : 0))
-                            : uint8_t{0};
+    const vm new_flags = touch & ((vm{} + int64_t{pair_active}) | (out.slip & int64_t{pair_slip}) |
+                                  (out.rolling_slip & int64_t{pair_rolling_slip}));
+    flags = __builtin_convertvector(new_flags, vb);
+    if (full)
+      std::memcpy(pl.flags.data() + g, &flags, lanes);
+    else
+      for (int l = 0; l < count; ++l) pl.flags[g + l] = flags[l];
 
     // Touching lanes only, in pair order: a separated pair adds nothing, not even a zero.
     uint32_t touching = 0;
