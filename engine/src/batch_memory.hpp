@@ -71,6 +71,13 @@ DEM_INLINE vd load_column(const double* column, uint32_t first, vi pair, bool fu
   return full ? load(column + first) : gather(column, pair);
 }
 
+DEM_INLINE vi load_column(const int32_t* column, uint32_t first, vi pair, bool full) {
+  if (!full) return gather(column, pair);
+  vi r;
+  std::memcpy(&r, column + first, sizeof r);
+  return r;
+}
+
 // Stores lanes [0, count) of v at column[first ...].
 DEM_INLINE void store_column(double* column, uint32_t first, vd v, int count) {
   if (count == lanes) {

@@ -101,7 +101,8 @@ void System::set_mass_scale(double lambda) {
   const Particles& p = particles;
   for (size_t c = 0; c < pairs.size(); ++c) {
     const uint32_t i = pairs.p1[c], j = pairs.p2[c];
-    pairs.constants[c] = pair_constants(p.radius[i], p.inv_mass[i], p.radius[j], p.inv_mass[j]);
+    pairs.constants.set(c, p.radius[i], p.radius[j],
+                        pair_constants(p.radius[i], p.inv_mass[i], p.radius[j], p.inv_mass[j]));
   }
 }
 
@@ -297,8 +298,9 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
     const uint32_t i = found[f].a, j = found[f].b;
     pl.p1[c] = i;
     pl.p2[c] = j;
-    pl.image[c] = found[f].image;
-    pl.constants[c] = pair_constants(p.radius[i], p.inv_mass[i], p.radius[j], p.inv_mass[j]);
+    pl.image.set(c, found[f].image);
+    pl.constants.set(c, p.radius[i], p.radius[j],
+                     pair_constants(p.radius[i], p.inv_mass[i], p.radius[j], p.inv_mass[j]));
     if (!known.empty()) {
       auto it = known.find(key_of(p, i, j, found[f].image));
       if (it != known.end()) {
@@ -378,8 +380,6 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
   const double* x = p.x.data()->data();
   const double* v = p.v.data()->data();
   const double* w = p.w.data()->data();
-  const double* constants = &pl.constants.data()->sqrt_effective_mass;
-  const int32_t* image = pl.image.data()->data();
   // image_shift and image_velocity of Cell, term by term.
   const Vec3& L = cell.lengths;
   const bool le = cell.lees_edwards;
@@ -405,9 +405,9 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
     in.x2 = gather3(x, j);
     in.v2 = gather3(v, j);
     in.w2 = gather3(w, j);
-    const vi at_image = pair * 3;
-    const vi kxi = gather(image, at_image), kyi = gather(image + 1, at_image),
-             kzi = gather(image + 2, at_image);
+    const vi kxi = load_column(pl.image.x.data(), g, pair, full),
+             kyi = load_column(pl.image.y.data(), g, pair, full),
+             kzi = load_column(pl.image.z.data(), g, pair, full);
     typedef int64_t vl __attribute__((vector_size(lanes * sizeof(int64_t))));
     const vm shifted = ((vl) __builtin_convertvector(kxi | kyi | kzi, vl)) != 0;
     const vd kx = __builtin_convertvector(kxi, vd), ky = __builtin_convertvector(kyi, vd),
@@ -417,11 +417,11 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
                                ky * rate.y() * L.y(), kz * rate.z() * L.z()};
     in.x2 = select(shifted, in.x2 + shift, in.x2);
     in.v2 = select(shifted, in.v2 + image_velocity, in.v2);
-    in.r1 = gather(p.radius.data(), i);
-    in.r2 = gather(p.radius.data(), j);
-    const vi at_constants = pair * 2;
-    in.sqrt_mass = gather(constants, at_constants);
-    in.rbar = gather(constants + 1, at_constants);
+    const PairConstantColumns& k = pl.constants;
+    in.r1 = load_column(k.radius1.data(), g, pair, full);
+    in.r2 = load_column(k.radius2.data(), g, pair, full);
+    in.sqrt_mass = load_column(k.sqrt_effective_mass.data(), g, pair, full);
+    in.rbar = load_column(k.effective_radius.data(), g, pair, full);
     auto history = [&](const Vec3Columns& h) -> V3 {
       return {load_column(h.x.data(), g, pair, full), load_column(h.y.data(), g, pair, full),
               load_column(h.z.data(), g, pair, full)};

@@ -57,6 +57,40 @@ struct Vec3Columns {
   size_t size() const { return x.size(); }
 };
 
+// One periodic image per pair, in three columns.
+struct ImageColumns {
+  std::vector<int32_t> x, y, z;
+  Image operator[](size_t c) const { return {x[c], y[c], z[c]}; }
+  void set(size_t c, const Image& k) {
+    x[c] = k.x();
+    y[c] = k.y();
+    z[c] = k.z();
+  }
+  void resize(size_t n) {
+    x.resize(n);
+    y.resize(n);
+    z.resize(n);
+  }
+};
+
+// What the law needs of a pair besides the particles' motion, fixed between rebuilds.
+struct PairConstantColumns {
+  std::vector<double> radius1, radius2;                       // m
+  std::vector<double> sqrt_effective_mass, effective_radius;  // as PairConstants
+  void set(size_t c, double r1, double r2, const PairConstants& k) {
+    radius1[c] = r1;
+    radius2[c] = r2;
+    sqrt_effective_mass[c] = k.sqrt_effective_mass;
+    effective_radius[c] = k.effective_radius;
+  }
+  void resize(size_t n) {
+    radius1.resize(n);
+    radius2.resize(n);
+    sqrt_effective_mass.resize(n);
+    effective_radius.resize(n);
+  }
+};
+
 // ContactHistory's flags, one byte per pair.
 enum PairFlag : uint8_t { pair_active = 1, pair_slip = 2, pair_rolling_slip = 4 };
 
@@ -68,8 +102,8 @@ enum PairFlag : uint8_t { pair_active = 1, pair_slip = 2, pair_rolling_slip = 4 
 // pair order through the slots.
 struct PairList {
   std::vector<uint32_t> p1, p2;  // particle indices (id[p1] < id[p2], or p1 == p2)
-  std::vector<Image> image;      // particle 2 is seen at x + H image
-  std::vector<PairConstants> constants;
+  ImageColumns image;            // particle 2 is seen at x + H image
+  PairConstantColumns constants;
   // The contact history of each pair (ContactHistory, in columns; zero when not active).
   Vec3Columns shear_force, rolling_moment, normal;
   std::vector<uint8_t> flags;  // PairFlag bits
