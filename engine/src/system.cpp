@@ -316,8 +316,7 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
   // Slots of the crossing pairs, filled in pair order so every reduction has a fixed order.
   const size_t first = pl.crossing_begin();
   const size_t crossing = m - first;
-  pl.moment1.assign_zero(crossing);
-  pl.moment2.assign_zero(crossing);
+  pl.share.assign(2 * crossing, PairList::Share{Vec3::Zero(), Vec3::Zero()});
   pl.offset.assign(n + 1, 0);
   for (size_t c = first; c < m; ++c) {
     ++pl.offset[pl.p1[c] + 1];
@@ -456,8 +455,18 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
     put(pl.force, g, force);
     store_column(pl.normal_spring.data(), g, select(touch, out.normal_spring, vd{}), count);
     if constexpr (!Inner) {
-      put(pl.moment1, g - first_crossing, moment1);
-      put(pl.moment2, g - first_crossing, moment2);
+      // Subtracting F and adding -F give the same bits, so particle 1's share is -F.
+      alignas(64) double lane[9][lanes];
+      const vd* parts[] = {&force.x,   &force.y,   &force.z,   &moment1.x, &moment1.y,
+                           &moment1.z, &moment2.x, &moment2.y, &moment2.z};
+      for (int q = 0; q < 9; ++q) store(lane[q], *parts[q]);
+      for (int l = 0; l < count; ++l) {
+        PairList::Share* s = &pl.share[2 * (g + l - first_crossing)];
+        s[0].force = Vec3(-lane[0][l], -lane[1][l], -lane[2][l]);
+        s[0].torque = Vec3(lane[3][l], lane[4][l], lane[5][l]);
+        s[1].force = Vec3(lane[0][l], lane[1][l], lane[2][l]);
+        s[1].torque = Vec3(lane[6][l], lane[7][l], lane[8][l]);
+      }
     }
     const vm new_flags = touch & ((vm{} + int64_t{pair_active}) | (out.slip & int64_t{pair_slip}) |
                                   (out.rolling_slip & int64_t{pair_rolling_slip}));
@@ -533,16 +542,9 @@ void System::compute_forces_with(const Law& law) {
       if (pl.offset[i] == end) continue;
       Vec3 f = p.force[i], t = p.torque[i];
       for (uint32_t s = pl.offset[i]; s < end; ++s) {
-        const uint32_t slot = pl.slot[s];
-        const uint32_t k = slot >> 1;
-        const size_t c = first + k;
-        if (slot & 1u) {
-          f += pl.force[c];
-          t += pl.moment2[k];
-        } else {
-          f -= pl.force[c];
-          t += pl.moment1[k];
-        }
+        const PairList::Share& share = pl.share[pl.slot[s]];
+        f += share.force;
+        t += share.torque;
       }
       p.force[i] = f;
       p.torque[i] = t;

@@ -113,11 +113,15 @@ struct PairList {
   // Blocks: particles [particle_begin[b], particle_begin[b+1]) and their inner pairs
   // [pair_begin[b], pair_begin[b+1]); pairs from pair_begin.back() on cross blocks.
   std::vector<uint32_t> particle_begin, pair_begin;
-  // Crossing pairs only (index c - crossing_begin()): moments of the last step.
-  Vec3Columns moment1, moment2;  // N m, on particle 1 and on particle 2
-  // Per-particle slots into the crossing pairs, in pair order: the crossing pairs touching
-  // particle p are slot[offset[p] .. offset[p+1]); a slot is 2*k + (0 if p is particle 1 else
-  // 1), k = c - crossing_begin().
+  // Crossing pairs only: what the last step gave each end, share[2k] to particle 1 and
+  // share[2k + 1] to particle 2 of pair c = crossing_begin() + k.
+  struct Share {
+    Vec3 force;   // N
+    Vec3 torque;  // N m
+  };
+  std::vector<Share> share;
+  // Per-particle slots into the shares, in pair order: particle p receives the shares
+  // slot[offset[p] .. offset[p+1]).
   std::vector<uint32_t> offset, slot;
 
   size_t size() const { return p1.size(); }
