@@ -119,8 +119,11 @@ void search_from(uint32_t a, const BinGrid& g, const std::vector<Vec3>& x,
         const Image k(kx, ky, kz);
         const Vec3 shift = cell.image_shift(k);
         const size_t flat = g.flat(bx, by, bz);
-        for (uint32_t s = g.start[flat]; s < g.start[flat + 1]; ++s) {
-          const uint32_t b = g.members[s];
+        // Members are in index order and only b >= a is accepted: start at the first such.
+        const uint32_t* last = g.members.data() + g.start[flat + 1];
+        for (const uint32_t* it = std::lower_bound(g.members.data() + g.start[flat], last, a);
+             it != last; ++it) {
+          const uint32_t b = *it;
           if (!accept(a, b, k, kind)) continue;
           const double reach = radius[a] + radius[b] + skin;
           if ((x[b] + shift - xa).squaredNorm() < reach * reach) out.push_back({a, b, k});

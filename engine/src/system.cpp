@@ -29,8 +29,6 @@ bool finite(const Vec3& v) {
 // Below this many items a parallel loop costs more in thread wake-ups than it saves.
 constexpr long parallel_threshold = 2048;
 
-using HistoryMap = std::unordered_map<ContactKey, ContactHistory, ContactKeyHash>;
-
 ContactKey key_of(const Particles& p, uint32_t i, uint32_t j, const Image& k) {
   return {p.id[i], p.id[j], k - p.wraps[j] + p.wraps[i]};
 }
@@ -150,7 +148,7 @@ void System::wrap_positions() {
 
 void System::rebuild() {
   // Collect the live histories under keys that do not depend on how particles are wrapped.
-  std::vector<StoredContact> live = stored_contacts();
+  std::vector<StoredContact> live = live_contacts();
   wrap_positions();
   sort_particles_spatially();
   reference_positions = particles.x;
@@ -225,12 +223,17 @@ void System::sort_particles_spatially() {
     for (uint32_t& i : wall.pebbles) i = new_index[i];
 }
 
-std::vector<StoredContact> System::stored_contacts() const {
+std::vector<StoredContact> System::live_contacts() const {
   std::vector<StoredContact> out;
   for (size_t c = 0; c < pairs.size(); ++c)
     if (pairs.active(c))
       out.push_back(
           {key_of(particles, pairs.p1[c], pairs.p2[c], pairs.image[c]), pairs.history(c)});
+  return out;
+}
+
+std::vector<StoredContact> System::stored_contacts() const {
+  std::vector<StoredContact> out = live_contacts();
   std::sort(out.begin(), out.end(),
             [](const StoredContact& a, const StoredContact& b) { return a.key < b.key; });
   return out;
@@ -245,12 +248,38 @@ size_t block_count(size_t particles) {
   return std::clamp<size_t>(even, 1, 64);
 }
 
+// Stored histories grouped by the current index of their particle 1, so that a pair finds its
+// own among the few of that particle: history[entry[offset[i] .. offset[i+1])].
+struct HistoriesByParticle {
+  std::vector<uint32_t> offset, entry;
+
+  HistoriesByParticle(const Particles& p, const std::vector<StoredContact>& histories) {
+    std::unordered_map<uint64_t, uint32_t> index_of;
+    index_of.reserve(p.size());
+    for (size_t i = 0; i < p.size(); ++i) index_of.emplace(p.id[i], static_cast<uint32_t>(i));
+    std::vector<uint32_t> owner(histories.size(), UINT32_MAX);
+    offset.assign(p.size() + 1, 0);
+    for (size_t h = 0; h < histories.size(); ++h) {
+      auto it = index_of.find(histories[h].key.id1);
+      if (it == index_of.end()) continue;  // an unknown particle: left unattached
+      owner[h] = it->second;
+      ++offset[owner[h] + 1];
+    }
+    for (size_t i = 0; i < p.size(); ++i) offset[i + 1] += offset[i];
+    entry.resize(offset[p.size()]);
+    std::vector<uint32_t> fill(offset.begin(), offset.end() - 1);
+    for (size_t h = 0; h < histories.size(); ++h)
+      if (owner[h] != UINT32_MAX) entry[fill[owner[h]]++] = static_cast<uint32_t>(h);
+  }
+};
+
 }  // namespace
 
 void System::build_pairs(const std::vector<StoredContact>* histories, bool strict) {
-  HistoryMap known;
-  if (histories)
-    for (const StoredContact& s : *histories) known.emplace(s.key, s.history);
+  const bool attach = histories && !histories->empty();
+  const HistoriesByParticle by_particle =
+      attach ? HistoriesByParticle(particles, *histories)
+             : HistoriesByParticle(particles, std::vector<StoredContact>{});
 
   std::vector<PairCandidate> found;
   find_pairs(reference_positions, particles.radius, particles.kind, reference_cell, numerics.skin,
@@ -301,11 +330,15 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
     pl.image.set(c, found[f].image);
     pl.constants.set(c, p.radius[i], p.radius[j],
                      pair_constants(p.radius[i], p.inv_mass[i], p.radius[j], p.inv_mass[j]));
-    if (!known.empty()) {
-      auto it = known.find(key_of(p, i, j, found[f].image));
-      if (it != known.end()) {
-        pl.set_history(c, it->second);
-        ++attached;
+    if (attach) {
+      const ContactKey key = key_of(p, i, j, found[f].image);
+      for (uint32_t e = by_particle.offset[i]; e < by_particle.offset[i + 1]; ++e) {
+        const StoredContact& stored = (*histories)[by_particle.entry[e]];
+        if (stored.key == key) {
+          pl.set_history(c, stored.history);
+          ++attached;
+          break;
+        }
       }
     }
   }

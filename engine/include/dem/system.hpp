@@ -49,6 +49,8 @@ class System {
   void restore(const std::vector<StoredContact>& histories);
   // Active contact histories with their keys, sorted by key: what a checkpoint stores.
   std::vector<StoredContact> stored_contacts() const;
+  // The same in pair order (what a rebuild carries over).
+  std::vector<StoredContact> live_contacts() const;
 
   // Contact forces at the current step, reduced onto particles and walls.
   void compute_forces();
