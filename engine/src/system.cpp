@@ -9,6 +9,10 @@
 #include <stdexcept>
 #include <unordered_map>
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 #include "batch_contact_kernel.hpp"
 #include "batch_memory.hpp"
 #include "dem/contact_kinematics.hpp"
@@ -546,28 +550,48 @@ void System::compute_forces_with(const Law& law) {
   const uint32_t m = static_cast<uint32_t>(pl.size());
   const long chunks = static_cast<long>((m - first + crossing_chunk - 1) / crossing_chunk);
   const long n = static_cast<long>(p.size());
-  std::vector<PairEnergySum> block_energy(blocks), chunk_energy(chunks);
+  // Work items: the blocks (inner pairs), then the chunks of crossing pairs. Each has its own
+  // energy sum, added in item order afterwards, so who does an item never changes a bit.
+  const long items = blocks + chunks;
+  std::vector<PairEnergySum> item_energy(items);
   const bool parallel_worth_it = m > parallel_threshold && blocks > 1;
 #pragma omp parallel if (parallel_worth_it)
   {
-    // Inner pairs: straight onto the particles of the block, in pair order. Static schedules
-    // throughout: a thread then keeps the same blocks, crossing chunks and particles from
-    // step to step, and their histories stay in its cache instead of crossing between cores.
-#pragma omp for schedule(static)
-    for (long b = 0; b < blocks; ++b) {
-      for (uint32_t i = pl.particle_begin[b]; i < pl.particle_begin[b + 1]; ++i) {
-        p.force[i].setZero();
-        p.torque[i].setZero();
+    // Each thread takes a run of consecutive items holding about its share of the pairs: the
+    // same items from step to step, so their histories stay in its cache, and no thread waits
+    // long at the barrier for another's heavier blocks.
+    int thread = 0, threads = 1;
+#ifdef _OPENMP
+    thread = omp_get_thread_num();
+    threads = omp_get_num_threads();
+#endif
+    const uint64_t share_begin = uint64_t(m) * thread / threads;
+    // The last share is open-ended: a trailing block without pairs still zeroes its particles.
+    const uint64_t share_end =
+        thread + 1 == threads ? UINT64_MAX : uint64_t(m) * (thread + 1) / threads;
+    for (long item = 0; item < items; ++item) {
+      const uint32_t begin = item < blocks
+                                 ? pl.pair_begin[item]
+                                 : first + static_cast<uint32_t>(item - blocks) * crossing_chunk;
+      // An item belongs to the thread whose share holds its first pair.
+      if (begin < share_begin || begin >= share_end) {
+        if (begin >= share_end) break;
+        continue;
       }
-      evaluate_pairs<Track, true>(law, pl.pair_begin[b], pl.pair_begin[b + 1], block_energy[b]);
+      if (item < blocks) {
+        // Inner pairs: straight onto the particles of the block, in pair order.
+        for (uint32_t i = pl.particle_begin[item]; i < pl.particle_begin[item + 1]; ++i) {
+          p.force[i].setZero();
+          p.torque[i].setZero();
+        }
+        evaluate_pairs<Track, true>(law, begin, pl.pair_begin[item + 1], item_energy[item]);
+      } else {
+        // Pairs across blocks: results per pair ...
+        evaluate_pairs<Track, false>(law, begin, std::min(m, begin + crossing_chunk),
+                                     item_energy[item]);
+      }
     }
-    // Pairs across blocks: results per pair ...
-#pragma omp for schedule(static)
-    for (long chunk = 0; chunk < chunks; ++chunk) {
-      const uint32_t begin = first + static_cast<uint32_t>(chunk) * crossing_chunk;
-      evaluate_pairs<Track, false>(law, begin, std::min(m, begin + crossing_chunk),
-                                   chunk_energy[chunk]);
-    }
+#pragma omp barrier
     // ... then added per particle in pair order.
 #pragma omp for schedule(static)
     for (long i = 0; i < n; ++i) {
@@ -585,8 +609,7 @@ void System::compute_forces_with(const Law& law) {
   }
   if constexpr (Track) {
     PairEnergySum total;
-    for (const PairEnergySum& e : block_energy) total.add(e);
-    for (const PairEnergySum& e : chunk_energy) total.add(e);
+    for (const PairEnergySum& e : item_energy) total.add(e);
     energy.slip += total.slip;
     energy.rolling_slip += total.rolling;
     energy.damping += total.damping;
