@@ -75,7 +75,9 @@ int main(int argc, char** argv) {
   uint64_t steps = 2000;
   int threads = 0, repeats = 3;
   bool json = false;
-  double rate = 10.0, skin_fraction = 0.05;
+  // The skin that ran fastest in `make bench`'s sweep on N20000 (fewer pairs against more
+  // rebuilds; README, Benchmark).
+  double rate = 10.0, skin_fraction = 0.02;
   std::string features = "full";
   std::string energy = "on";
   double dt_factor = 0.0;

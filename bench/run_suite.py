@@ -2,7 +2,8 @@
 """The benchmark suite behind `make bench`.
 
 Runs dem-bench on both shared packings with 1 and 2 threads, then the feature table (what each
-part of the contact law and the energy ledger costs) on the larger packing with 1 thread.
+part of the contact law and the energy ledger costs) and the Verlet skin sweep (listed pairs and
+rebuilds against time) on the larger packing with 1 thread.
 Writes bench/results.json and replaces the table between the markers in README.md.
 Timings need a quiet machine: the suite prints the load average it started with.
 """
@@ -17,9 +18,14 @@ BEGIN = "<!-- bench-table:begin -->"
 END = "<!-- bench-table:end -->"
 
 
-def run_bench(binary, packing, steps, threads, repeats, features="full", energy="on"):
+SKINS = (0.01, 0.02, 0.03, 0.05, 0.08)  # fractions of the mean grain diameter
+
+
+def run_bench(binary, packing, steps, threads, repeats, features="full", energy="on", skin=None):
     cmd = [binary, "--packing", packing, "--steps", str(steps), "--threads", str(threads),
            "--repeats", str(repeats), "--features", features, "--energy", energy, "--json"]
+    if skin is not None:
+        cmd += ["--skin", str(skin)]
     print("  " + " ".join(os.path.relpath(c) if os.path.exists(c) else c for c in cmd),
           file=sys.stderr, flush=True)
     out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
@@ -49,6 +55,11 @@ def table(results):
         label = r["features"] + ("" if r["energy_ledger"] else ", energy ledger off")
         rows.append("| %s | %s | %.2f |" % (label, fmt(r, "ns_per_contact_step"),
                                             r["ns_per_contact_step"] / full))
+    rows += ["", "| skin / mean diameter (N20000, 1 thread) | listed pairs | rebuilds | "
+             "ns / contact-step |", "|---|---|---|---|"]
+    for skin, r in zip(SKINS, results.get("skins", [])):
+        rows.append("| %.2f | %.0f | %d | %s |" % (skin, r["pairs"], r["rebuilds"],
+                                                  fmt(r, "ns_per_contact_step")))
     meta = results["machine"]
     rows += ["", "Median of %d repeats of %d steps (min–max), %s, load average %.2f at the start, "
              "%s." % (results["repeats"], results["steps"], meta["cpu"], meta["load_average"],
@@ -90,6 +101,7 @@ def main():
     packings = [os.path.join(args.shared, "bench", p + ".csv")
                 for p in ("packing_N4000", "packing_N20000")]
     results = {"steps": args.steps, "repeats": args.repeats, "throughput": [], "features": [],
+               "skins": [],
                "machine": {"cpu": cpu_name(), "load_average": load,
                            "date": subprocess.run(["date", "-u", "+%Y-%m-%d"],
                                                   capture_output=True, text=True).stdout.strip()}}
@@ -101,6 +113,9 @@ def main():
                              ("no-dashpots", "on"), ("plain", "on")):
         results["features"].append(
             run_bench(args.bin, packings[1], args.steps, 1, args.repeats, features, energy))
+    for skin in SKINS:
+        results["skins"].append(
+            run_bench(args.bin, packings[1], args.steps, 1, args.repeats, skin=skin))
     write_atomically(args.out, json.dumps(results, indent=2) + "\n")
     text = table(results)
     print(text)

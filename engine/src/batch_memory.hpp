@@ -30,13 +30,14 @@ DEM_INLINE vi load_index(const uint32_t* a) {
   return r;
 }
 
-// base[index[l]] for every lane l.
+// base[index[l]] for every lane l. The masked gathers, all lanes on: the plain ones start from
+// an undefined register, which GCC warns about.
 DEM_INLINE vd gather(const double* base, vi index) {
 #if defined(__AVX512F__)
-  // The masked form: the plain one reads an undefined source register (GCC warns).
   return (vd)_mm512_mask_i32gather_pd(_mm512_setzero_pd(), 0xFF, (__m256i)index, base, 8);
 #elif defined(__AVX2__)
-  return (vd)_mm256_i32gather_pd(base, (__m128i)index, 8);
+  return (vd)_mm256_mask_i32gather_pd(_mm256_setzero_pd(), base, (__m128i)index,
+                                      _mm256_castsi256_pd(_mm256_set1_epi64x(-1)), 8);
 #else
   vd r;
   for (int l = 0; l < lanes; ++l) r[l] = base[index[l]];
@@ -45,9 +46,11 @@ DEM_INLINE vd gather(const double* base, vi index) {
 }
 DEM_INLINE vi gather(const int32_t* base, vi index) {
 #if defined(__AVX2__) && defined(__AVX512F__)
-  return (vi)_mm256_i32gather_epi32(base, (__m256i)index, 4);
+  return (vi)_mm256_mask_i32gather_epi32(_mm256_setzero_si256(), base, (__m256i)index,
+                                         _mm256_set1_epi32(-1), 4);
 #elif defined(__AVX2__)
-  return (vi)_mm_i32gather_epi32(base, (__m128i)index, 4);
+  return (vi)_mm_mask_i32gather_epi32(_mm_setzero_si128(), base, (__m128i)index, _mm_set1_epi32(-1),
+                                      4);
 #else
   vi r;
   for (int l = 0; l < lanes; ++l) r[l] = base[index[l]];
