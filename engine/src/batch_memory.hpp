@@ -30,6 +30,14 @@ DEM_INLINE vi load_index(const uint32_t* a) {
   return r;
 }
 
+// base[index[l]] for every lane l, one lane at a time: where the build has no gather.
+template <class Vector, class T>
+DEM_INLINE Vector gather_lane_by_lane(const T* base, vi index) {
+  Vector r;
+  for (int l = 0; l < lanes; ++l) r[l] = static_cast<decltype(r[0] + 0)>(base[index[l]]);
+  return r;
+}
+
 // base[index[l]] for every lane l. The masked gathers, all lanes on: the plain ones start from
 // an undefined register, which GCC warns about.
 DEM_INLINE vd gather(const double* base, vi index) {
@@ -39,9 +47,7 @@ DEM_INLINE vd gather(const double* base, vi index) {
   return (vd)_mm256_mask_i32gather_pd(_mm256_setzero_pd(), base, (__m128i)index,
                                       _mm256_castsi256_pd(_mm256_set1_epi64x(-1)), 8);
 #else
-  vd r;
-  for (int l = 0; l < lanes; ++l) r[l] = base[index[l]];
-  return r;
+  return gather_lane_by_lane<vd>(base, index);
 #endif
 }
 DEM_INLINE vi gather(const int32_t* base, vi index) {
@@ -52,15 +58,11 @@ DEM_INLINE vi gather(const int32_t* base, vi index) {
   return (vi)_mm_mask_i32gather_epi32(_mm_setzero_si128(), base, (__m128i)index, _mm_set1_epi32(-1),
                                       4);
 #else
-  vi r;
-  for (int l = 0; l < lanes; ++l) r[l] = base[index[l]];
-  return r;
+  return gather_lane_by_lane<vi>(base, index);
 #endif
 }
 DEM_INLINE vi gather(const uint32_t* base, vi index) {
-  vi r;
-  for (int l = 0; l < lanes; ++l) r[l] = static_cast<int32_t>(base[index[l]]);
-  return r;
+  return gather_lane_by_lane<vi>(base, index);
 }
 // The vector at base + 3 index[l] (an array of Vec3).
 DEM_INLINE V3 gather3(const double* base, vi index) {
