@@ -258,11 +258,12 @@ struct HistoriesByParticle {
   std::vector<uint32_t> offset, entry;
 
   HistoriesByParticle(const Particles& p, const std::vector<StoredContact>& histories) {
+    offset.assign(p.size() + 1, 0);
+    if (histories.empty()) return;
     std::unordered_map<uint64_t, uint32_t> index_of;
     index_of.reserve(p.size());
     for (size_t i = 0; i < p.size(); ++i) index_of.emplace(p.id[i], static_cast<uint32_t>(i));
     std::vector<uint32_t> owner(histories.size(), UINT32_MAX);
-    offset.assign(p.size() + 1, 0);
     for (size_t h = 0; h < histories.size(); ++h) {
       auto it = index_of.find(histories[h].key.id1);
       if (it == index_of.end()) continue;  // an unknown particle: left unattached
@@ -281,9 +282,8 @@ struct HistoriesByParticle {
 
 void System::build_pairs(const std::vector<StoredContact>* histories, bool strict) {
   const bool attach = histories && !histories->empty();
-  const HistoriesByParticle by_particle =
-      attach ? HistoriesByParticle(particles, *histories)
-             : HistoriesByParticle(particles, std::vector<StoredContact>{});
+  static const std::vector<StoredContact> none;
+  const HistoriesByParticle by_particle(particles, attach ? *histories : none);
 
   std::vector<PairCandidate> found;
   find_pairs(reference_positions, particles.radius, particles.kind, reference_cell, numerics.skin,
@@ -404,7 +404,7 @@ struct PairEnergySum {
 // Evaluates the pairs [begin, end) in batches of consecutive pairs, touching or not: a
 // touching pair gets the law, a separated one a cleared history and zero results. Inner
 // pairs add their forces and moments straight onto the particles, in pair order; crossing
-// pairs store their moments for the per-particle pass.
+// pairs store each end's share for the per-particle pass.
 template <bool Track, bool Inner, class Law>
 void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEnergySum& sum) {
   using namespace batch;
