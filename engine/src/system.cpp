@@ -317,7 +317,7 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
   pl.pair_begin.assign(start.begin(), start.end() - 1);
   pl.p1.resize(m);
   pl.p2.resize(m);
-  pl.image.resize(m);
+  pl.image.assign_zero(m);
   pl.constants.resize(m);
   pl.shear_force.assign_zero(m);
   pl.rolling_moment.assign_zero(m);

@@ -39,39 +39,26 @@ struct StoredContact {
   ContactHistory history;
 };
 
-// One vector per pair, its components in three arrays: the force loop loads and stores the
+// One 3-vector per pair, its components in three arrays: the force loop loads and stores the
 // x components of a batch of consecutive pairs with one instruction.
-struct Vec3Columns {
-  std::vector<double> x, y, z;
-  Vec3 operator[](size_t c) const { return {x[c], y[c], z[c]}; }
-  void set(size_t c, const Vec3& v) {
+template <class Scalar, class Vector>
+struct Columns3 {
+  std::vector<Scalar> x, y, z;
+  Vector operator[](size_t c) const { return {x[c], y[c], z[c]}; }
+  void set(size_t c, const Vector& v) {
     x[c] = v.x();
     y[c] = v.y();
     z[c] = v.z();
   }
   void assign_zero(size_t n) {
-    x.assign(n, 0.0);
-    y.assign(n, 0.0);
-    z.assign(n, 0.0);
+    x.assign(n, Scalar{0});
+    y.assign(n, Scalar{0});
+    z.assign(n, Scalar{0});
   }
   size_t size() const { return x.size(); }
 };
-
-// One periodic image per pair, in three columns.
-struct ImageColumns {
-  std::vector<int32_t> x, y, z;
-  Image operator[](size_t c) const { return {x[c], y[c], z[c]}; }
-  void set(size_t c, const Image& k) {
-    x[c] = k.x();
-    y[c] = k.y();
-    z[c] = k.z();
-  }
-  void resize(size_t n) {
-    x.resize(n);
-    y.resize(n);
-    z.resize(n);
-  }
-};
+using Vec3Columns = Columns3<double, Vec3>;
+using ImageColumns = Columns3<int32_t, Image>;  // one periodic image per pair
 
 // What the law needs of a pair besides the particles' motion, fixed between rebuilds.
 struct PairConstantColumns {
