@@ -1,8 +1,8 @@
 #pragma once
 // Moving the data of a batch of pairs between memory and the lanes of batch_contact_kernel.hpp:
 // contiguous loads and stores for columns of consecutive pairs, gathers for what lives with
-// the particles. Loads only: no lane ever changes a value, so the bits never depend on how
-// data reached the lane.
+// the particles. Values are moved, never rounded or combined, so the bits never depend on how
+// data reached or left a lane.
 #include <cstdint>
 #include <cstring>
 
