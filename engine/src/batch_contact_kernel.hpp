@@ -28,6 +28,12 @@ DEM_INLINE vd splat(double a) {
 DEM_INLINE vd select(vm m, vd a, vd b) {
   return m ? a : b;
 }
+// True when no lane of the mask is set.
+DEM_INLINE bool none(vm m) {
+  int64_t any = 0;
+  for (int l = 0; l < lanes; ++l) any |= m[l];
+  return any == 0;
+}
 DEM_INLINE vd vsqrt(vd a) {
 #if defined(__AVX512F__)
   return __builtin_ia32_sqrtpd512_mask(a, a, -1, 4);

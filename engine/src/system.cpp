@@ -245,11 +245,12 @@ std::vector<StoredContact> System::stored_contacts() const {
 
 namespace {
 
-// Fixed by the particle count alone, so that the summation order never depends on the threads;
-// blocks of about a thousand particles keep the crossing pairs near a tenth of all pairs.
+// Fixed by the particle count alone, so that the summation order never depends on the threads.
+// Blocks of about 2,500 particles leave about 15 % of the pairs crossing (N20000: 9.2k of 60k),
+// which ran faster than 1,000 (21 %); at least two, so that two threads have one each.
 size_t block_count(size_t particles) {
-  const size_t even = (particles / 1000) & ~size_t{1};
-  return std::clamp<size_t>(even, 1, 64);
+  const size_t even = (particles / 2500) & ~size_t{1};
+  return std::clamp<size_t>(even, 2, 64);
 }
 
 // Stored histories grouped by the current index of their particle 1, so that a pair finds its
@@ -292,6 +293,8 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
   const size_t n = p.size();
   const size_t m = found.size();
   const size_t blocks = block_count(n);
+  largest_radius = 0.0;
+  for (double r : p.radius) largest_radius = std::max(largest_radius, r);
   PairList& pl = pairs;
   pl.particle_begin.resize(blocks + 1);
   std::vector<uint32_t> block_of(n);
@@ -300,21 +303,29 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
     for (uint32_t i = pl.particle_begin[b]; i < pl.particle_begin[b + 1]; ++i)
       block_of[i] = static_cast<uint32_t>(b);
 
-  // Orient each pair by id, then order them block by block (crossing pairs last), keeping the
-  // search order inside each group: a counting sort.
+  // Orient each pair by id, then order them block by block (crossing pairs last), the pairs
+  // touching now before those only within the skin, keeping the search order inside each of
+  // these groups: a counting sort. Separated pairs then sit together at a block's end, where
+  // whole batches of them are skipped.
   std::vector<uint32_t> group(m);
-  std::vector<uint32_t> start(blocks + 2, 0);
+  std::vector<uint32_t> start(2 * (blocks + 1) + 1, 0);
   for (size_t c = 0; c < m; ++c) {
     if (p.id[found[c].a] > p.id[found[c].b]) {
       std::swap(found[c].a, found[c].b);
       found[c].image = -found[c].image;
     }
-    const uint32_t ba = block_of[found[c].a], bb = block_of[found[c].b];
-    group[c] = ba == bb ? ba : static_cast<uint32_t>(blocks);
+    const uint32_t a = found[c].a, b = found[c].b;
+    const uint32_t ba = block_of[a], bb = block_of[b];
+    const Vec3 d = reference_positions[b] + reference_cell.image_shift(found[c].image) -
+                   reference_positions[a];
+    const double reach = p.radius[a] + p.radius[b];
+    const uint32_t separated = d.squaredNorm() < reach * reach ? 0 : 1;
+    group[c] = 2 * (ba == bb ? ba : static_cast<uint32_t>(blocks)) + separated;
     ++start[group[c] + 1];
   }
-  for (size_t g = 0; g <= blocks; ++g) start[g + 1] += start[g];
-  pl.pair_begin.assign(start.begin(), start.end() - 1);
+  for (size_t g = 0; g < 2 * (blocks + 1); ++g) start[g + 1] += start[g];
+  pl.pair_begin.resize(blocks + 1);
+  for (size_t b = 0; b <= blocks; ++b) pl.pair_begin[b] = start[2 * b];
   pl.p1.resize(m);
   pl.p2.resize(m);
   pl.image.assign_zero(m);
@@ -369,26 +380,164 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
   }
 }
 
-bool System::needs_rebuild() const {
-  const Particles& p = particles;
-  double max2 = 0.0;
-  const long n = static_cast<long>(p.size());
-  const bool parallel_worth_it = n > parallel_threshold;
-#pragma omp parallel for reduction(max : max2) schedule(static) if (parallel_worth_it)
-  for (long i = 0; i < n; ++i)
-    max2 = std::max(max2, (p.x[i] - reference_positions[i]).squaredNorm());
-  double drift = std::abs(cell.shear_offset - reference_cell.shear_offset);
-  for (int a = 0; a < 3; ++a) drift += std::abs(cell.lengths[a] - reference_cell.lengths[a]);
-  return 2.0 * std::sqrt(max2) + drift > numerics.skin;
-}
-
 namespace {
 
 // Crossing pairs are evaluated in chunks of a fixed size, so that their energy sums are added
 // in an order that does not depend on the thread count.
-constexpr uint32_t crossing_chunk = 2048;
+constexpr uint32_t crossing_chunk = 512;
 
 }  // namespace
+
+// What one thread of a team owns: a run of blocks (their inner pairs and their particles, which
+// it also integrates, so that a particle's data stays in one core's cache) and a run of
+// crossing-pair chunks. Who owns what never changes a bit: every sum has its order fixed by
+// the pair list alone.
+struct ThreadShare {
+  uint32_t block_begin = 0, block_end = 0, chunk_begin = 0, chunk_end = 0;
+  uint32_t particle_begin = 0, particle_end = 0;
+};
+
+ThreadShare System::share_of(int thread, int threads) const {
+  const PairList& pl = pairs;
+  const uint32_t n = static_cast<uint32_t>(particles.size());
+  ThreadShare share;
+  const uint32_t blocks = static_cast<uint32_t>(pl.blocks());
+  if (blocks == 0) {  // no list yet: an even split of the particles
+    share.particle_begin = static_cast<uint32_t>(uint64_t(n) * thread / threads);
+    share.particle_end = static_cast<uint32_t>(uint64_t(n) * (thread + 1) / threads);
+    return share;
+  }
+  // Block b goes to the thread whose share of the inner pairs holds its middle pair.
+  const uint64_t inner = pl.crossing_begin();
+  auto owner = [&](uint32_t b) {
+    const uint64_t middle = pl.pair_begin[b] + pl.pair_begin[b + 1];  // twice the middle
+    return inner == 0 ? static_cast<int>(uint64_t(b) * threads / blocks)
+                      : static_cast<int>(
+                            std::min<uint64_t>(middle * threads / (2 * inner + 1), threads - 1));
+  };
+  share.block_begin = blocks;
+  for (uint32_t b = 0; b < blocks; ++b) {
+    const int t = owner(b);
+    if (t == thread && share.block_begin == blocks) share.block_begin = b;
+    if (t <= thread) share.block_end = b + 1;
+  }
+  if (share.block_begin > share.block_end) share.block_begin = share.block_end;
+  share.particle_begin = pl.particle_begin[share.block_begin];
+  share.particle_end = pl.particle_begin[share.block_end];
+  const uint32_t chunks =
+      static_cast<uint32_t>((pl.size() - inner + crossing_chunk - 1) / crossing_chunk);
+  share.chunk_begin = static_cast<uint32_t>(uint64_t(chunks) * thread / threads);
+  share.chunk_end = static_cast<uint32_t>(uint64_t(chunks) * (thread + 1) / threads);
+  return share;
+}
+
+bool System::run_parallel() const {
+  return particles.size() > parallel_threshold && pairs.blocks() > 1;
+}
+
+namespace {
+
+int thread_number() {
+#ifdef _OPENMP
+  return omp_get_thread_num();
+#else
+  return 0;
+#endif
+}
+
+int team_size() {
+#ifdef _OPENMP
+  return omp_get_num_threads();
+#else
+  return 1;
+#endif
+}
+
+}  // namespace
+
+namespace {
+
+// Upper-triangular cell matrix H (image k sits at H k); an axis closed by walls has no images
+// and takes a unit column.
+Mat3 cell_matrix(const Cell& c) {
+  Mat3 h = Mat3::Identity();
+  for (int a = 0; a < 3; ++a)
+    if (c.periodic[a]) h(a, a) = c.lengths[a];
+  if (c.lees_edwards && c.periodic[2]) h(0, 2) = c.shear_offset;
+  return h;
+}
+
+// The homogeneous motion since the last rebuild, x0 -> x0 + t + G (x0 - c). On a periodic
+// axis G deforms as the cell did (G H0 = H - H0 column by column), so that a pair's image
+// shift moves with it; along walls it follows them. Any G, t and c give a valid rebuild bound;
+// these make the leftover (non-affine) displacements small.
+struct AffineMotion {
+  Mat3 gradient;
+  Vec3 origin, translation;
+};
+
+AffineMotion affine_motion_since_rebuild(const System& s) {
+  const Mat3 h0 = cell_matrix(s.reference_cell);
+  AffineMotion m;
+  m.gradient = (cell_matrix(s.cell) - h0) * h0.inverse();
+  m.origin = 0.5 * s.reference_cell.lengths;
+  m.translation.setZero();
+  if (s.walls.present() && !s.cell.periodic[2] && !s.walls.bottom().pebbles.empty() &&
+      !s.walls.top().pebbles.empty()) {
+    const uint32_t b = s.walls.bottom().pebbles[0], t = s.walls.top().pebbles[0];
+    const Vec3& xb0 = s.reference_positions[b];
+    const Vec3& xt0 = s.reference_positions[t];
+    const Vec3 db = s.particles.x[b] - xb0, dt = s.particles.x[t] - xt0;
+    const double height = xt0.z() - xb0.z();
+    if (height > 0.0) m.gradient.col(2) = (dt - db) / height;
+    m.origin = xb0;
+    m.translation = db;
+  }
+  return m;
+}
+
+// The two largest values of a set, with multiplicity: the same whatever order they come in.
+struct TopTwo {
+  double first = 0.0, second = 0.0;
+  void add(double v) {
+    if (v > first) {
+      second = first;
+      first = v;
+    } else if (v > second) {
+      second = v;
+    }
+  }
+  void merge(const TopTwo& o) {
+    add(o.first);
+    add(o.second);
+  }
+};
+#pragma omp declare reduction(top_two:TopTwo \
+                              : omp_out.merge(omp_in)) initializer(omp_priv = TopTwo{})
+
+}  // namespace
+
+bool System::needs_rebuild() const {
+  // With u the displacement since the rebuild less the affine motion, a pair left out of the
+  // list (reference gap >= skin) can touch only once |u_i| + |u_j| + |G| (2 r_max + skin)
+  // reaches the skin: a bound on the two largest |u|, not twice the largest, so that one
+  // rattler in free flight does not set the rebuild rate alone.
+  const Particles& p = particles;
+  const AffineMotion affine = affine_motion_since_rebuild(*this);
+  const Mat3& g = affine.gradient;
+  const Vec3 shift = affine.translation - g * affine.origin;
+  TopTwo largest;
+#pragma omp parallel reduction(top_two : largest) if (run_parallel())
+  {
+    const ThreadShare share = share_of(thread_number(), team_size());
+    for (uint32_t i = share.particle_begin; i < share.particle_end; ++i) {
+      const Vec3& x0 = reference_positions[i];
+      largest.add((p.x[i] - x0 - g * x0 - shift).squaredNorm());
+    }
+  }
+  const double deformation = g.norm() * (2.0 * largest_radius + numerics.skin);
+  return std::sqrt(largest.first) + std::sqrt(largest.second) + deformation > numerics.skin;
+}
 
 // Heat and boundary work of a range of pairs, added pair by pair in pair order (J).
 struct PairEnergySum {
@@ -436,11 +585,7 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
 
     Input in;
     in.x1 = gather3(x, i);
-    in.v1 = gather3(v, i);
-    in.w1 = gather3(w, i);
     in.x2 = gather3(x, j);
-    in.v2 = gather3(v, j);
-    in.w2 = gather3(w, j);
     const vi kxi = load_column(pl.image.x.data(), g, pair, full),
              kyi = load_column(pl.image.y.data(), g, pair, full),
              kzi = load_column(pl.image.z.data(), g, pair, full);
@@ -452,10 +597,27 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
     const V3 image_velocity = {kx * rate.x() * L.x() + (le ? kz * cell.shear_rate * L.z() : vd{}),
                                ky * rate.y() * L.y(), kz * rate.z() * L.z()};
     in.x2 = select(shifted, in.x2 + shift, in.x2);
-    in.v2 = select(shifted, in.v2 + image_velocity, in.v2);
     const PairConstantColumns& k = pl.constants;
     in.r1 = load_column(k.radius1.data(), g, pair, full);
     in.r2 = load_column(k.radius2.data(), g, pair, full);
+    const V3 d = in.x2 - in.x1;
+    const vd reach = in.r1 + in.r2;
+    const vm touch = dot(d, d) < reach * reach;
+    typedef uint8_t vb __attribute__((vector_size(lanes)));
+    vb flags;
+    if (full)
+      std::memcpy(&flags, pl.flags.data() + g, lanes);
+    else
+      for (int l = 0; l < lanes; ++l) flags[l] = pl.flags[pair[l]];
+    in.active = -__builtin_convertvector(flags & uint8_t{pair_active}, vm);
+    // Separated now and without history: the stored results are the zeros the law would
+    // give, so the batch has nothing to do (build_pairs puts such pairs at a block's end).
+    if (none(touch | in.active)) continue;
+    in.v1 = gather3(v, i);
+    in.w1 = gather3(w, i);
+    in.v2 = gather3(v, j);
+    in.w2 = gather3(w, j);
+    in.v2 = select(shifted, in.v2 + image_velocity, in.v2);
     in.sqrt_mass = load_column(k.sqrt_effective_mass.data(), g, pair, full);
     in.rbar = load_column(k.effective_radius.data(), g, pair, full);
     auto history = [&](const Vec3Columns& h) -> V3 {
@@ -465,17 +627,6 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
     in.shear_force = history(pl.shear_force);
     in.rolling_moment = history(pl.rolling_moment);
     in.old_normal = history(pl.normal);
-    typedef uint8_t vb __attribute__((vector_size(lanes)));
-    vb flags;
-    if (full)
-      std::memcpy(&flags, pl.flags.data() + g, lanes);
-    else
-      for (int l = 0; l < lanes; ++l) flags[l] = pl.flags[pair[l]];
-    in.active = -__builtin_convertvector(flags & uint8_t{pair_active}, vm);
-
-    const V3 d = in.x2 - in.x1;
-    const vd reach = in.r1 + in.r2;
-    const vm touch = dot(d, d) < reach * reach;
     Output out;
     evaluate<Law::has_rolling, Law::has_dashpots, Track>(coeff, dt, in, out);
 
@@ -545,63 +696,40 @@ template <bool Track, class Law>
 void System::compute_forces_with(const Law& law) {
   Particles& p = particles;
   PairList& pl = pairs;
-  const long blocks = static_cast<long>(pl.blocks());
+  const uint32_t blocks = static_cast<uint32_t>(pl.blocks());
   const uint32_t first = static_cast<uint32_t>(pl.crossing_begin());
   const uint32_t m = static_cast<uint32_t>(pl.size());
-  const long chunks = static_cast<long>((m - first + crossing_chunk - 1) / crossing_chunk);
-  const long n = static_cast<long>(p.size());
-  // Work items: the blocks (inner pairs), then the chunks of crossing pairs. Each has its own
-  // energy sum, added in item order afterwards, so who does an item never changes a bit.
-  const long items = blocks + chunks;
-  std::vector<PairEnergySum> item_energy(items);
-  const bool parallel_worth_it = m > parallel_threshold && blocks > 1;
-#pragma omp parallel if (parallel_worth_it)
+  const uint32_t chunks = (m - first + crossing_chunk - 1) / crossing_chunk;
+  // Each block and each chunk of crossing pairs has its own energy sum, added in that order
+  // afterwards, so who evaluates an item never changes a bit.
+  std::vector<PairEnergySum> item_energy(blocks + chunks);
+#pragma omp parallel if (run_parallel())
   {
-    // Each thread takes a run of consecutive items holding about its share of the pairs: the
-    // same items from step to step, so their histories stay in its cache, and no thread waits
-    // long at the barrier for another's heavier blocks.
-    int thread = 0, threads = 1;
-#ifdef _OPENMP
-    thread = omp_get_thread_num();
-    threads = omp_get_num_threads();
-#endif
-    const uint64_t share_begin = uint64_t(m) * thread / threads;
-    // The last share is open-ended: a trailing block without pairs still zeroes its particles.
-    const uint64_t share_end =
-        thread + 1 == threads ? UINT64_MAX : uint64_t(m) * (thread + 1) / threads;
-    for (long item = 0; item < items; ++item) {
-      const uint32_t begin = item < blocks
-                                 ? pl.pair_begin[item]
-                                 : first + static_cast<uint32_t>(item - blocks) * crossing_chunk;
-      // An item belongs to the thread whose share holds its first pair.
-      if (begin < share_begin || begin >= share_end) {
-        if (begin >= share_end) break;
-        continue;
+    const ThreadShare share = share_of(thread_number(), team_size());
+    for (uint32_t b = share.block_begin; b < share.block_end; ++b) {
+      // Inner pairs: straight onto the particles of the block, in pair order.
+      for (uint32_t i = pl.particle_begin[b]; i < pl.particle_begin[b + 1]; ++i) {
+        p.force[i].setZero();
+        p.torque[i].setZero();
       }
-      if (item < blocks) {
-        // Inner pairs: straight onto the particles of the block, in pair order.
-        for (uint32_t i = pl.particle_begin[item]; i < pl.particle_begin[item + 1]; ++i) {
-          p.force[i].setZero();
-          p.torque[i].setZero();
-        }
-        evaluate_pairs<Track, true>(law, begin, pl.pair_begin[item + 1], item_energy[item]);
-      } else {
-        // Pairs across blocks: results per pair ...
-        evaluate_pairs<Track, false>(law, begin, std::min(m, begin + crossing_chunk),
-                                     item_energy[item]);
-      }
+      evaluate_pairs<Track, true>(law, pl.pair_begin[b], pl.pair_begin[b + 1], item_energy[b]);
+    }
+    // Pairs across blocks: results per pair ...
+    for (uint32_t c = share.chunk_begin; c < share.chunk_end; ++c) {
+      const uint32_t begin = first + c * crossing_chunk;
+      evaluate_pairs<Track, false>(law, begin, std::min(m, begin + crossing_chunk),
+                                   item_energy[blocks + c]);
     }
 #pragma omp barrier
-    // ... then added per particle in pair order.
-#pragma omp for schedule(static)
-    for (long i = 0; i < n; ++i) {
+    // ... then added per particle in pair order, by the thread that owns the particle.
+    for (uint32_t i = share.particle_begin; i < share.particle_end; ++i) {
       const uint32_t end = pl.offset[i + 1];
       if (pl.offset[i] == end) continue;
       Vec3 f = p.force[i], t = p.torque[i];
       for (uint32_t s = pl.offset[i]; s < end; ++s) {
-        const PairList::Share& share = pl.share[pl.slot[s]];
-        f += share.force;
-        t += share.torque;
+        const PairList::Share& share_of_pair = pl.share[pl.slot[s]];
+        f += share_of_pair.force;
+        t += share_of_pair.torque;
       }
       p.force[i] = f;
       p.torque[i] = t;
@@ -653,15 +781,16 @@ void System::advance() {
   Particles& p = particles;
   const double dt = numerics.dt;
   set_wall_kinematics();
-  const long n = static_cast<long>(p.size());
-  const bool parallel_worth_it = n > parallel_threshold;
-#pragma omp parallel for schedule(static) if (parallel_worth_it)
-  for (long i = 0; i < n; ++i) {
-    if (p.kind[i] == Kind::grain) {
-      p.v[i] += p.force[i] * (p.inv_mass[i] * dt);
-      p.w[i] += p.torque[i] * (p.inv_inertia[i] * dt);
+#pragma omp parallel if (run_parallel())
+  {
+    const ThreadShare share = share_of(thread_number(), team_size());
+    for (uint32_t i = share.particle_begin; i < share.particle_end; ++i) {
+      if (p.kind[i] == Kind::grain) {
+        p.v[i] += p.force[i] * (p.inv_mass[i] * dt);
+        p.w[i] += p.torque[i] * (p.inv_inertia[i] * dt);
+      }
+      p.x[i] += p.v[i] * dt;
     }
-    p.x[i] += p.v[i] * dt;
   }
   for (Wall& wall : walls.list) {
     wall.z += wall.velocity.z() * dt;

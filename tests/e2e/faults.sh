@@ -25,12 +25,12 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 
 cd "$src"
 mkdir -p "$work/exp"
-# The tiny experiment with 12 cycles instead of 2: a cyclic stage of a few seconds, long enough
+# The tiny experiment with 40 cycles instead of 2: a cyclic stage of a few seconds, long enough
 # to be killed reliably while it computes. Both runs use this same file.
 "$python" - "$src/experiments/tiny.json" "$work/exp/tiny.json" <<'EOF'
 import json, sys
 config = json.load(open(sys.argv[1]))
-config["cyclic"]["cycles"] = 12
+config["cyclic"]["cycles"] = 40
 json.dump(config, open(sys.argv[2], "w"), indent=1)
 EOF
 cfg=$work/exp/tiny.json

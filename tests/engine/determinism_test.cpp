@@ -23,8 +23,9 @@ System sheared_run(int threads, int steps) {
 #else
   (void)threads;
 #endif
-  // Fast shear, so that the run includes neighbour rebuilds.
-  System s = test::sheared_bench_packing(200.0, 7.5e-8);
+  // Fast shear and a thin skin (0.015 of a diameter), so that the run includes neighbour
+  // rebuilds.
+  System s = test::sheared_bench_packing(200.0, 7.5e-8, 3e-6);
   s.run(steps);
   return s;
 }

@@ -106,12 +106,13 @@ inline std::string bench_path(const std::string& name) {
 
 // The shared 4,000-grain packing under Lees-Edwards simple shear at `shear_rate` (1/s),
 // started as the affine velocity field.
-inline System sheared_bench_packing(double shear_rate, double dt = 7.5426379313334191e-08) {
+inline System sheared_bench_packing(double shear_rate, double dt = 7.5426379313334191e-08,
+                                    double skin = 1e-5) {
   Material m;
   System s = load_bench_packing(bench_path("packing_N4000.csv"), m);
   s.cell.lees_edwards = true;
   s.cell.shear_rate = shear_rate;
-  s.numerics.skin = 1e-5;
+  s.numerics.skin = skin;
   s.numerics.dt = dt;
   s.initialize();
   s.add_affine_velocity(Vec3::Zero(), shear_rate);

@@ -90,10 +90,10 @@ TEST(CheckpointRestart, LeesEdwardsShearContinuesBitExactly) {
   expect_exact_restart(Boundary::lees_edwards, 400);
 }
 
-// The walls hold the grains back, so only the walls' own motion (0.01 m/s) uses the skin up:
-// a rebuild about every 2400 steps.
+// The walls hold the grains back, and the rebuild bound takes the walls' own motion out as
+// affine: only the grains' slow motion relative to it uses the skin up.
 TEST(CheckpointRestart, WallsContinueBitExactly) {
-  expect_exact_restart(Boundary::walls, 2600);
+  expect_exact_restart(Boundary::walls, 8000);
 }
 
 TEST(Checkpoint, RoundTripsTheStateAndTheExtras) {

@@ -13,6 +13,7 @@
 namespace dem {
 
 struct PairEnergySum;
+struct ThreadShare;
 
 struct NumericsSettings {
   double dt = 0.0;          // s, time step (see critical_time_step)
@@ -39,6 +40,7 @@ class System {
   uint64_t rebuild_count = 0;
 
   PairList pairs;
+  double largest_radius = 0.0;  // m, over all particles: set with the list, derived state
   // Work and dissipation accumulated since the scene was made (bookkeeping, not dynamics).
   EnergyLedger energy;
 
@@ -92,6 +94,9 @@ class System {
   void sort_particles_spatially();
   void build_pairs(const std::vector<StoredContact>* histories, bool strict);
   void set_wall_kinematics();
+  // Several threads only where the work pays for them (a big scene with at least two blocks).
+  bool run_parallel() const;
+  ThreadShare share_of(int thread, int threads) const;
   template <bool Track, class Law>
   void compute_forces_with(const Law& law);
   template <bool Track, bool Inner, class Law>
