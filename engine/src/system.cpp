@@ -388,12 +388,11 @@ constexpr uint32_t crossing_chunk = 512;
 
 }  // namespace
 
-// What one thread of a team owns: a run of blocks (their inner pairs and their particles, which
-// it also integrates, so that a particle's data stays in one core's cache) and a run of
-// crossing-pair chunks. Who owns what never changes a bit: every sum has its order fixed by
-// the pair list alone.
+// What one thread of a team owns: a run of blocks, their inner pairs and their particles, which
+// it also integrates, so that a particle's data stays in one core's cache. Who owns what never
+// changes a bit: every sum has its order fixed by the pair list alone.
 struct ThreadShare {
-  uint32_t block_begin = 0, block_end = 0, chunk_begin = 0, chunk_end = 0;
+  uint32_t block_begin = 0, block_end = 0;
   uint32_t particle_begin = 0, particle_end = 0;
 };
 
@@ -424,10 +423,6 @@ ThreadShare System::share_of(int thread, int threads) const {
   if (share.block_begin > share.block_end) share.block_begin = share.block_end;
   share.particle_begin = pl.particle_begin[share.block_begin];
   share.particle_end = pl.particle_begin[share.block_end];
-  const uint32_t chunks =
-      static_cast<uint32_t>((pl.size() - inner + crossing_chunk - 1) / crossing_chunk);
-  share.chunk_begin = static_cast<uint32_t>(uint64_t(chunks) * thread / threads);
-  share.chunk_end = static_cast<uint32_t>(uint64_t(chunks) * (thread + 1) / threads);
   return share;
 }
 
@@ -551,7 +546,8 @@ struct PairEnergySum {
 };
 
 // Evaluates the pairs [begin, end) in batches of consecutive pairs, touching or not: a
-// touching pair gets the law, a separated one a cleared history and zero results. Inner
+// touching pair gets the law, a separated one a cleared history and zero results (a batch
+// with neither a touching pair nor a history to clear is skipped whole). Inner
 // pairs add their forces and moments straight onto the particles, in pair order; crossing
 // pairs store each end's share for the per-particle pass.
 template <bool Track, bool Inner, class Law>
@@ -715,7 +711,10 @@ void System::compute_forces_with(const Law& law) {
       evaluate_pairs<Track, true>(law, pl.pair_begin[b], pl.pair_begin[b + 1], item_energy[b]);
     }
     // Pairs across blocks: results per pair ...
-    for (uint32_t c = share.chunk_begin; c < share.chunk_end; ++c) {
+    // Chunks go to whichever thread is free: they even out what the blocks left unequal (a
+    // core the host slows, a block of more touching pairs).
+#pragma omp for schedule(dynamic, 1) nowait
+    for (uint32_t c = 0; c < chunks; ++c) {
       const uint32_t begin = first + c * crossing_chunk;
       evaluate_pairs<Track, false>(law, begin, std::min(m, begin + crossing_chunk),
                                    item_energy[blocks + c]);
