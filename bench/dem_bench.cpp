@@ -76,8 +76,8 @@ int main(int argc, char** argv) {
   int threads = 0, repeats = 3;
   bool json = false;
   // The skin that ran fastest in `make bench`'s sweep on N20000 (fewer pairs against more
-  // rebuilds; README, Benchmark).
-  double rate = 10.0, skin_fraction = 0.02;
+  // rebuilds; README, Benchmark): 0.03 and 0.04 tie since separated pairs are mostly skipped.
+  double rate = 10.0, skin_fraction = 0.03;
   std::string features = "full";
   std::string energy = "on";
   double dt_factor = 0.0;

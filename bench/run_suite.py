@@ -18,7 +18,7 @@ BEGIN = "<!-- bench-table:begin -->"
 END = "<!-- bench-table:end -->"
 
 
-SKINS = (0.01, 0.02, 0.03, 0.05, 0.08)  # fractions of the mean grain diameter
+SKINS = (0.01, 0.02, 0.03, 0.04, 0.05, 0.08)  # fractions of the mean grain diameter
 
 
 def run_bench(binary, packing, steps, threads, repeats, features="full", energy="on", skin=None):
