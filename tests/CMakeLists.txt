@@ -1,4 +1,8 @@
 include(GoogleTest)
+# ctest -j runs tests side by side, each with as many OpenMP threads as cores: a thread that
+# spins at a barrier while its partner waits for a core wastes its time slice (the two-thread
+# determinism test took 10 s instead of 0.35 s on a busy machine). Passive waiting sleeps.
+set(dem_test_environment "OMP_WAIT_POLICY=PASSIVE")
 # One test executable per folder; every *_test.cpp in it is compiled in.
 function(dem_test_folder name folder)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cpp)
@@ -7,7 +11,8 @@ function(dem_test_folder name folder)
     target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
     target_compile_definitions(${name} PRIVATE DEM_SHARED_DIR="${CMAKE_SOURCE_DIR}/../shared"
       DEM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" DEM_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
-    gtest_discover_tests(${name} TEST_PREFIX "${folder}." DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${folder})
+    gtest_discover_tests(${name} TEST_PREFIX "${folder}." DISCOVERY_TIMEOUT 60
+                         PROPERTIES LABELS ${folder} ENVIRONMENT ${dem_test_environment})
   endif()
 endfunction()
 
@@ -23,11 +28,13 @@ dem_test_folder(pipeline_tests pipeline dem_pipeline)
 # The whole DAG on a tiny specimen, driven through make as a user would.
 add_test(NAME e2e.tiny_dag
          COMMAND bash ${CMAKE_SOURCE_DIR}/tests/e2e/tiny_dag.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
-set_tests_properties(e2e.tiny_dag PROPERTIES LABELS e2e TIMEOUT 900 RUN_SERIAL TRUE)
+set_tests_properties(e2e.tiny_dag PROPERTIES LABELS e2e TIMEOUT 900 RUN_SERIAL TRUE
+                     ENVIRONMENT ${dem_test_environment})
 # SIGKILL mid-DAG, a full disk, an impossible output folder, damaged inputs.
 add_test(NAME e2e.faults
          COMMAND bash ${CMAKE_SOURCE_DIR}/tests/e2e/faults.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
-set_tests_properties(e2e.faults PROPERTIES LABELS e2e TIMEOUT 600 RUN_SERIAL TRUE)
+set_tests_properties(e2e.faults PROPERTIES LABELS e2e TIMEOUT 600 RUN_SERIAL TRUE
+                     ENVIRONMENT ${dem_test_environment})
 dem_test_folder(analysis_tests analysis dem_pipeline dem_analysis)
 # The analysis tests run the tools and the stages as programs.
 if(TARGET analysis_tests)

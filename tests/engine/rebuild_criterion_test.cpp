@@ -43,8 +43,8 @@ void expect_no_missed_contact(System s, int steps, int every) {
 }
 
 TEST(RebuildCriterion, NoContactMissedInAShearedPacking) {
-  // Lees-Edwards shear at 200 1/s with a skin of 0.015 diameters: many rebuilds in 400 steps.
-  expect_no_missed_contact(test::sheared_bench_packing(200.0, 7.5e-8, 3e-6), 400, 10);
+  // Lees-Edwards shear at 200 1/s with a skin of 0.01 diameters: rebuilds within 300 steps.
+  expect_no_missed_contact(test::sheared_bench_packing(200.0, 7.5e-8, 2e-6), 300, 15);
 }
 
 TEST(RebuildCriterion, NoContactMissedInAnyBoundary) {

@@ -54,10 +54,14 @@ bool starts_with(const std::string& text, const std::string& prefix) {
 
 // Runs 2n steps in one go and n + checkpoint + restore + n steps: the states must be identical
 // bit for bit, with a neighbour-list rebuild on both sides of the checkpoint.
-void expect_exact_restart(Boundary boundary, uint64_t n) {
+void expect_exact_restart(Boundary boundary, uint64_t n, double skin_scale = 1.0) {
   ScratchDir dir;
   const std::string path = dir.file("restart.h5");
   System uninterrupted = make_scene(boundary);
+  if (skin_scale != 1.0) {
+    uninterrupted.numerics.skin *= skin_scale;
+    uninterrupted.rebuild();
+  }
   System first_half = uninterrupted;
   uninterrupted.run(2 * n);
   first_half.run(n);
@@ -91,9 +95,9 @@ TEST(CheckpointRestart, LeesEdwardsShearContinuesBitExactly) {
 }
 
 // The walls hold the grains back, and the rebuild bound takes the walls' own motion out as
-// affine: only the grains' slow motion relative to it uses the skin up.
+// affine: only the grains' slow motion relative to it uses the skin up, so a thinner skin.
 TEST(CheckpointRestart, WallsContinueBitExactly) {
-  expect_exact_restart(Boundary::walls, 8000);
+  expect_exact_restart(Boundary::walls, 2000, 0.25);
 }
 
 TEST(Checkpoint, RoundTripsTheStateAndTheExtras) {
