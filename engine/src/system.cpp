@@ -448,10 +448,6 @@ int team_size() {
 #endif
 }
 
-}  // namespace
-
-namespace {
-
 // Upper-triangular cell matrix H (image k sits at H k); an axis closed by walls has no images
 // and takes a unit column.
 Mat3 cell_matrix(const Cell& c) {

@@ -40,7 +40,6 @@ class System {
   uint64_t rebuild_count = 0;
 
   PairList pairs;
-  double largest_radius = 0.0;  // m, over all particles: set with the list, derived state
   // Work and dissipation accumulated since the scene was made (bookkeeping, not dynamics).
   EnergyLedger energy;
 
@@ -86,6 +85,8 @@ class System {
   void rebuild();
 
  private:
+  double largest_radius = 0.0;  // m, over all particles: derived, set with the list
+
   void validate_scene() const;
   void derive_masses();
   void wrap_positions();
