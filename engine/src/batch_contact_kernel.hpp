@@ -1,9 +1,13 @@
 #pragma once
 // The contact law of contact_law.hpp evaluated on a batch of touching pairs at once, lane by
 // lane in short vectors (GCC vector extensions: AVX where the build allows it, else SSE2
-// pairs). Every lane does exactly the operations of the scalar law, in IEEE arithmetic with
-// no reassociation, so a pair's result does not depend on which batch or lane it lands in:
-// the thread count and the vector width never change the bits.
+// pairs). Every lane does the operations of the scalar law in IEEE arithmetic with no
+// reassociation, except that products added to something are fused (fma: one rounding, so
+// a result may differ from the scalar law's in the last bit). The fusing is written out, not
+// left to the compiler, so a pair's result does not depend on which batch or lane it lands
+// in: the thread count, the vector width and the build never change the bits.
+#include <immintrin.h>
+
 #include <cmath>
 #include <cstdint>
 
@@ -50,6 +54,19 @@ DEM_INLINE vd vsqrt(vd a) {
 DEM_INLINE vd vmin(vd a, vd b) {
   return a < b ? a : b;
 }
+// a * b + c rounded once: the FMA unit where the build has one, else the C library's
+// correctly rounded fma, which gives the same bits (slowly).
+DEM_INLINE vd fma(vd a, vd b, vd c) {
+#if defined(__AVX512F__)
+  return _mm512_fmadd_pd(a, b, c);
+#elif defined(__FMA__) && defined(__AVX__)
+  return _mm256_fmadd_pd(a, b, c);
+#else
+  vd r;
+  for (int l = 0; l < lanes; ++l) r[l] = std::fma(a[l], b[l], c[l]);
+  return r;
+#endif
+}
 
 struct V3 {
   vd x, y, z;
@@ -69,11 +86,15 @@ DEM_INLINE V3 operator*(vd s, const V3& a) {
 DEM_INLINE V3 operator-(const V3& a) {
   return {-a.x, -a.y, -a.z};
 }
+// a * s + c, component by component, rounded once each.
+DEM_INLINE V3 fma(const V3& a, vd s, const V3& c) {
+  return {fma(a.x, s, c.x), fma(a.y, s, c.y), fma(a.z, s, c.z)};
+}
 DEM_INLINE vd dot(const V3& a, const V3& b) {
-  return a.x * b.x + a.y * b.y + a.z * b.z;
+  return fma(a.z, b.z, fma(a.y, b.y, a.x * b.x));
 }
 DEM_INLINE V3 cross(const V3& a, const V3& b) {
-  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+  return {fma(a.y, b.z, -(a.z * b.y)), fma(a.z, b.x, -(a.x * b.z)), fma(a.x, b.y, -(a.y * b.x))};
 }
 DEM_INLINE V3 select(vm m, const V3& a, const V3& b) {
   return {m ? a.x : b.x, m ? a.y : b.y, m ? a.z : b.z};
@@ -128,14 +149,14 @@ struct Transport {
     tilt = cos_tilt > splat(-0.999999);
     axis_scale = select(tilt, splat(1.0) / (splat(1.0) + cos_tilt), vd{});
     const vd t = splat(0.5) * phi;
-    const vd inv = splat(1.0) / (splat(1.0) + t * t);
-    cos_twirl = (splat(1.0) - t * t) * inv;
+    const vd inv = splat(1.0) / fma(t, t, splat(1.0));
+    cos_twirl = fma(-t, t, splat(1.0)) * inv;
     sin_twirl = splat(2.0) * t * inv;
   }
   DEM_INLINE V3 apply(const V3& v) const {
-    V3 r = select(tilt, v * cos_tilt + cross(axis, v) + axis * (dot(axis, v) * axis_scale), v);
-    r = r * cos_twirl + cross(n, r) * sin_twirl + n * (dot(n, r) * (splat(1.0) - cos_twirl));
-    return r - n * dot(n, r);
+    V3 r = select(tilt, fma(axis, dot(axis, v) * axis_scale, fma(v, cos_tilt, cross(axis, v))), v);
+    r = fma(n, dot(n, r) * (splat(1.0) - cos_twirl), fma(cross(n, r), sin_twirl, r * cos_twirl));
+    return fma(n, -dot(n, r), r);
   }
 };
 
@@ -163,15 +184,15 @@ DEM_INLINE void evaluate(const Coefficients& k, double dt_s, const Input& in, Ou
   const vd dist = vsqrt(dot(d, d));
   const V3 n = d * (one / dist);
   const vd overlap = reach - dist;
-  const vd l1 = in.r1 - half * overlap;
-  const vd l2 = in.r2 - half * overlap;
-  const V3 u1 = in.v1 + l1 * cross(in.w1, n);
-  const V3 u2 = in.v2 - l2 * cross(in.w2, n);
+  const vd l1 = fma(-half, overlap, in.r1);
+  const vd l2 = fma(-half, overlap, in.r2);
+  const V3 u1 = fma(cross(in.w1, n), l1, in.v1);
+  const V3 u2 = fma(cross(in.w2, n), -l2, in.v2);
   const V3 du = u2 - u1;
   const vd normal_rate = dot(du, n);
-  const V3 shear_velocity = du - normal_rate * n;
+  const V3 shear_velocity = fma(n, -normal_rate, du);
   const V3 dw = in.w2 - in.w1;
-  const V3 bend_rate = dw - dot(dw, n) * n;
+  const V3 bend_rate = fma(n, -dot(dw, n), dw);
   const vd mean_spin = half * dot(in.w1 + in.w2, n);
 
   const vd dn = normal_rate * dt;
@@ -181,13 +202,13 @@ DEM_INLINE void evaluate(const Coefficients& k, double dt_s, const Input& in, Ou
   const vd fn_spring = splat(k.kn) * overlap;
   vd slip_heat{}, rolling_heat{};
   out.shear_force =
-      slide<Track>(fs_old, fs_old - splat(k.ks) * (shear_velocity * (activation * dt)),
+      slide<Track>(fs_old, fma(shear_velocity * (activation * dt), -splat(k.ks), fs_old),
                    splat(k.mu) * fn_spring, splat(k.ks), out.slip, slip_heat);
   if constexpr (Rolling) {
     const V3 mr_old = select(in.active, transport.apply(in.rolling_moment), zero3());
     const vd kr = splat(k.ks) * in.rbar * in.rbar;
     out.rolling_moment =
-        slide<Track>(mr_old, mr_old - kr * (bend_rate * dt), splat(k.mu_r) * in.rbar * fn_spring,
+        slide<Track>(mr_old, fma(bend_rate * dt, -kr, mr_old), splat(k.mu_r) * in.rbar * fn_spring,
                      kr, out.rolling_slip, rolling_heat);
   } else {
     out.rolling_moment = zero3();
@@ -205,14 +226,14 @@ DEM_INLINE void evaluate(const Coefficients& k, double dt_s, const Input& in, Ou
     out.slip_heat = slip_heat;
     out.rolling_heat = rolling_heat;
     out.damping_heat =
-        Dashpots ? -(fn_damp * normal_rate + dot(fs_damp, shear_velocity)) * dt : vd{};
+        Dashpots ? -fma(fn_damp, normal_rate, dot(fs_damp, shear_velocity)) * dt : vd{};
   }
   out.normal = n;
   out.normal_spring = fn_spring;
-  out.force = (fn_spring + fn_damp) * n + out.shear_force + fs_damp;
+  out.force = fma(n, fn_spring + fn_damp, out.shear_force) + fs_damp;
   const V3 q = cross(n, out.force);
-  out.moment1 = -(l1 * q) - out.rolling_moment;
-  out.moment2 = -(l2 * q) + out.rolling_moment;
+  out.moment1 = fma(q, -l1, -out.rolling_moment);
+  out.moment2 = fma(q, -l2, out.rolling_moment);
 }
 
 }  // namespace dem::batch

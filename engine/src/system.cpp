@@ -191,15 +191,21 @@ void System::sort_particles_spatially() {
   if (n < 2) return;
   Vec3 lo = p.x[0], hi = p.x[0];
   for (const Vec3& x : p.x) lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
-  // Cells of about one grain diameter: finer ordering buys nothing.
+  // Cells of at least one grain diameter (finer ordering buys nothing), 2^k along each axis:
+  // then every power-of-two share of the curve is a box and the halves that two threads own
+  // meet on a plane only, which minimises the particles both threads touch.
   double rmax = 0.0;
   for (double r : p.radius) rmax = std::max(rmax, r);
-  const double cell_size = std::max(2.0 * rmax, 1e-300);
+  const Vec3 extent = (hi - lo).cwiseMax(Vec3::Constant(1e-300));
+  const double widest_cells =
+      std::clamp(extent.maxCoeff() / std::max(2.0 * rmax, 1e-300), 1.0, 2097151.0);
+  const uint64_t cells = uint64_t{1} << static_cast<int>(std::floor(std::log2(widest_cells)));
   std::vector<std::pair<uint64_t, uint64_t>> code(n);  // (Morton code, id)
   for (size_t i = 0; i < n; ++i) {
     uint64_t c[3];
     for (int a = 0; a < 3; ++a)
-      c[a] = static_cast<uint64_t>(std::min((p.x[i][a] - lo[a]) / cell_size, 2097151.0));
+      c[a] = std::min(static_cast<uint64_t>((p.x[i][a] - lo[a]) / extent[a] * double(cells)),
+                      cells - 1);
     code[i] = {spread_bits(c[0]) | spread_bits(c[1]) << 1 | spread_bits(c[2]) << 2, p.id[i]};
   }
   std::vector<uint32_t> order(n);
@@ -303,12 +309,13 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
     for (uint32_t i = pl.particle_begin[b]; i < pl.particle_begin[b + 1]; ++i)
       block_of[i] = static_cast<uint32_t>(b);
 
-  // Orient each pair by id, then order them block by block (crossing pairs last), the pairs
-  // touching now before those only within the skin, keeping the search order inside each of
-  // these groups: a counting sort. Separated pairs then sit together at a block's end, where
-  // whole batches of them are skipped.
+  // Orient each pair by id, then order them block by block: first each block's inner pairs,
+  // then the crossing pairs, grouped by the lower of their two blocks (so that the thread
+  // owning that block evaluates them, mostly from its own cache). Inside each group the pairs
+  // touching now come before those only within the skin, in search order: a counting sort.
+  // Separated pairs then sit together at a group's end, where whole batches are skipped.
   std::vector<uint32_t> group(m);
-  std::vector<uint32_t> start(2 * (blocks + 1) + 1, 0);
+  std::vector<uint32_t> start(4 * blocks + 1, 0);
   for (size_t c = 0; c < m; ++c) {
     if (p.id[found[c].a] > p.id[found[c].b]) {
       std::swap(found[c].a, found[c].b);
@@ -320,12 +327,16 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
                    reference_positions[a];
     const double reach = p.radius[a] + p.radius[b];
     const uint32_t separated = d.squaredNorm() < reach * reach ? 0 : 1;
-    group[c] = 2 * (ba == bb ? ba : static_cast<uint32_t>(blocks)) + separated;
+    group[c] = 2 * (ba == bb ? ba : static_cast<uint32_t>(blocks) + ba) + separated;
     ++start[group[c] + 1];
   }
-  for (size_t g = 0; g < 2 * (blocks + 1); ++g) start[g + 1] += start[g];
+  for (size_t g = 0; g < 4 * blocks; ++g) start[g + 1] += start[g];
   pl.pair_begin.resize(blocks + 1);
-  for (size_t b = 0; b <= blocks; ++b) pl.pair_begin[b] = start[2 * b];
+  pl.crossing_group_begin.resize(blocks + 1);
+  for (size_t b = 0; b <= blocks; ++b) {
+    pl.pair_begin[b] = start[2 * b];
+    pl.crossing_group_begin[b] = start[2 * (blocks + b)];
+  }
   pl.p1.resize(m);
   pl.p2.resize(m);
   pl.image.assign_zero(m);
@@ -365,6 +376,8 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
   const size_t first = pl.crossing_begin();
   const size_t crossing = m - first;
   pl.share.assign(2 * crossing, PairList::Share{Vec3::Zero(), Vec3::Zero()});
+  inner_force.assign(n, PaddedSum{});
+  inner_torque.assign(n, PaddedSum{});
   pl.offset.assign(n + 1, 0);
   for (size_t c = first; c < m; ++c) {
     ++pl.offset[pl.p1[c] + 1];
@@ -394,6 +407,8 @@ constexpr uint32_t crossing_chunk = 512;
 struct ThreadShare {
   uint32_t block_begin = 0, block_end = 0;
   uint32_t particle_begin = 0, particle_end = 0;
+  // The crossing chunks whose first pair has its lower block among the thread's blocks.
+  uint32_t chunk_begin = 0, chunk_end = 0;
 };
 
 ThreadShare System::share_of(int thread, int threads) const {
@@ -406,13 +421,18 @@ ThreadShare System::share_of(int thread, int threads) const {
     share.particle_end = static_cast<uint32_t>(uint64_t(n) * (thread + 1) / threads);
     return share;
   }
-  // Block b goes to the thread whose share of the inner pairs holds its middle pair.
-  const uint64_t inner = pl.crossing_begin();
+  // Block b goes to the thread whose share of all pairs holds the block's middle pair,
+  // counting for each block its inner pairs and the crossing pairs it evaluates.
+  const uint64_t m = pl.size();
+  std::vector<uint64_t> before(blocks + 1, 0);  // pairs of the blocks before b
+  for (uint32_t b = 0; b < blocks; ++b)
+    before[b + 1] = before[b] + (pl.pair_begin[b + 1] - pl.pair_begin[b]) +
+                    (pl.crossing_group_begin[b + 1] - pl.crossing_group_begin[b]);
   auto owner = [&](uint32_t b) {
-    const uint64_t middle = pl.pair_begin[b] + pl.pair_begin[b + 1];  // twice the middle
-    return inner == 0 ? static_cast<int>(uint64_t(b) * threads / blocks)
-                      : static_cast<int>(
-                            std::min<uint64_t>(middle * threads / (2 * inner + 1), threads - 1));
+    const uint64_t middle = before[b] + before[b + 1];  // twice the middle
+    return m == 0
+               ? static_cast<int>(uint64_t(b) * threads / blocks)
+               : static_cast<int>(std::min<uint64_t>(middle * threads / (2 * m + 1), threads - 1));
   };
   share.block_begin = blocks;
   for (uint32_t b = 0; b < blocks; ++b) {
@@ -423,6 +443,12 @@ ThreadShare System::share_of(int thread, int threads) const {
   if (share.block_begin > share.block_end) share.block_begin = share.block_end;
   share.particle_begin = pl.particle_begin[share.block_begin];
   share.particle_end = pl.particle_begin[share.block_end];
+  const uint32_t first = static_cast<uint32_t>(pl.crossing_begin());
+  auto chunk_at = [&](uint32_t pair) {
+    return (pair - first + crossing_chunk - 1) / crossing_chunk;
+  };
+  share.chunk_begin = chunk_at(pl.crossing_group_begin[share.block_begin]);
+  share.chunk_end = chunk_at(pl.crossing_group_begin[share.block_end]);
   return share;
 }
 
@@ -585,9 +611,11 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
     const vm shifted = ((vl) __builtin_convertvector(kxi | kyi | kzi, vl)) != 0;
     const vd kx = __builtin_convertvector(kxi, vd), ky = __builtin_convertvector(kyi, vd),
              kz = __builtin_convertvector(kzi, vd);
-    const V3 shift = {kx * L.x() + (le ? kz * cell.shear_offset : vd{}), ky * L.y(), kz * L.z()};
-    const V3 image_velocity = {kx * rate.x() * L.x() + (le ? kz * cell.shear_rate * L.z() : vd{}),
-                               ky * rate.y() * L.y(), kz * rate.z() * L.z()};
+    const V3 shift = {le ? fma(kx, splat(L.x()), kz * cell.shear_offset) : kx * L.x(), ky * L.y(),
+                      kz * L.z()};
+    const V3 image_velocity = {le ? fma(kx, splat(rate.x() * L.x()), kz * (cell.shear_rate * L.z()))
+                                  : kx * (rate.x() * L.x()),
+                               ky * (rate.y() * L.y()), kz * (rate.z() * L.z())};
     in.x2 = select(shifted, in.x2 + shift, in.x2);
     const PairConstantColumns& k = pl.constants;
     in.r1 = load_column(k.radius1.data(), g, pair, full);
@@ -660,14 +688,16 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
     uint32_t touching = 0;
     for (int l = 0; l < count; ++l) touching |= static_cast<uint32_t>(touch[l] != 0) << l;
     if constexpr (Inner) {
+      const LaneQuads f(force), m1(moment1), m2(moment2);
+      vq* force_sum = reinterpret_cast<vq*>(inner_force.data());
+      vq* torque_sum = reinterpret_cast<vq*>(inner_torque.data());
       for (uint32_t bits = touching; bits; bits &= bits - 1) {
         const int l = __builtin_ctz(bits);
         const uint32_t a = static_cast<uint32_t>(i[l]), b = static_cast<uint32_t>(j[l]);
-        const Vec3 f(force.x[l], force.y[l], force.z[l]);
-        p.force[a] -= f;
-        p.torque[a] += Vec3(moment1.x[l], moment1.y[l], moment1.z[l]);
-        p.force[b] += f;
-        p.torque[b] += Vec3(moment2.x[l], moment2.y[l], moment2.z[l]);
+        force_sum[a] -= f[l];
+        torque_sum[a] += m1[l];
+        force_sum[b] += f[l];
+        torque_sum[b] += m2[l];
       }
     }
     if constexpr (Track) {
@@ -700,17 +730,14 @@ void System::compute_forces_with(const Law& law) {
     const ThreadShare share = share_of(thread_number(), team_size());
     for (uint32_t b = share.block_begin; b < share.block_end; ++b) {
       // Inner pairs: straight onto the particles of the block, in pair order.
-      for (uint32_t i = pl.particle_begin[b]; i < pl.particle_begin[b + 1]; ++i) {
-        p.force[i].setZero();
-        p.torque[i].setZero();
-      }
+      for (uint32_t i = pl.particle_begin[b]; i < pl.particle_begin[b + 1]; ++i)
+        inner_force[i] = inner_torque[i] = PaddedSum{};
       evaluate_pairs<Track, true>(law, pl.pair_begin[b], pl.pair_begin[b + 1], item_energy[b]);
     }
-    // Pairs across blocks: results per pair ...
-    // Chunks go to whichever thread is free: they even out what the blocks left unequal (a
-    // core the host slows, a block of more touching pairs).
-#pragma omp for schedule(dynamic, 1) nowait
-    for (uint32_t c = 0; c < chunks; ++c) {
+    // Pairs across blocks: results per pair, by the thread owning the lower block, which
+    // holds one end's data in its cache, and mostly both (dynamic chunks, which ignored that,
+    // cost 2.3 times the processor time on two threads) ...
+    for (uint32_t c = share.chunk_begin; c < share.chunk_end; ++c) {
       const uint32_t begin = first + c * crossing_chunk;
       evaluate_pairs<Track, false>(law, begin, std::min(m, begin + crossing_chunk),
                                    item_energy[blocks + c]);
@@ -719,8 +746,9 @@ void System::compute_forces_with(const Law& law) {
     // ... then added per particle in pair order, by the thread that owns the particle.
     for (uint32_t i = share.particle_begin; i < share.particle_end; ++i) {
       const uint32_t end = pl.offset[i + 1];
-      if (pl.offset[i] == end) continue;
-      Vec3 f = p.force[i], t = p.torque[i];
+      const double* fi = inner_force[i].v;
+      const double* ti = inner_torque[i].v;
+      Vec3 f(fi[0], fi[1], fi[2]), t(ti[0], ti[1], ti[2]);
       for (uint32_t s = pl.offset[i]; s < end; ++s) {
         const PairList::Share& share_of_pair = pl.share[pl.slot[s]];
         f += share_of_pair.force;

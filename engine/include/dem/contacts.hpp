@@ -85,8 +85,8 @@ enum PairFlag : uint8_t { pair_active = 1, pair_slip = 2, pair_rolling_slip = 4 
 // thread count. The particles (sorted along a space-filling curve) are cut into a fixed number
 // of blocks of consecutive indices; the pairs with both particles in block b come first, block
 // by block, and their forces are added straight onto the particles in pair order. The pairs
-// across blocks come last: their results are stored per pair and then added per particle in
-// pair order through the slots.
+// across blocks come last, grouped by the lower of their blocks: their results are stored per
+// pair and then added per particle in pair order through the slots.
 struct PairList {
   std::vector<uint32_t> p1, p2;  // particle indices (id[p1] < id[p2], or p1 == p2)
   ImageColumns image;            // particle 2 is seen at x + H image
@@ -100,6 +100,9 @@ struct PairList {
   // Blocks: particles [particle_begin[b], particle_begin[b+1]) and their inner pairs
   // [pair_begin[b], pair_begin[b+1]); pairs from pair_begin.back() on cross blocks.
   std::vector<uint32_t> particle_begin, pair_begin;
+  // The crossing pairs whose lower block is b: [crossing_group_begin[b],
+  // crossing_group_begin[b+1]); the last entry is size().
+  std::vector<uint32_t> crossing_group_begin;
   // Crossing pairs only: what the last step gave each end, share[2k] to particle 1 and
   // share[2k + 1] to particle 2 of pair c = crossing_begin() + k.
   struct Share {

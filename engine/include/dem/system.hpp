@@ -86,6 +86,13 @@ class System {
 
  private:
   double largest_radius = 0.0;  // m, over all particles: derived, set with the list
+  // Force (N) and torque (N m) sums of each particle's inner pairs, padded to four doubles so
+  // that a pair adds onto a particle with one vector operation per sum (component by
+  // component, the same additions as on a Vec3); copied into the particles after each step.
+  struct alignas(32) PaddedSum {
+    double v[4];
+  };
+  std::vector<PaddedSum> inner_force, inner_torque;
 
   void validate_scene() const;
   void derive_masses();
