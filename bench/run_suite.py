@@ -5,7 +5,10 @@ Runs dem-bench on both shared packings with 1 and 2 threads, then the feature ta
 part of the contact law and the energy ledger costs) and the Verlet skin sweep (listed pairs and
 rebuilds against time) on the larger packing with 1 thread.
 Writes bench/results.json and replaces the table between the markers in README.md.
-Timings need a quiet machine: the suite prints the load average it started with.
+Timings need a quiet machine: the suite prints the load average it started with. The throughput
+runs are interleaved (round r runs every packing and thread count once), so that a host whose
+speed drifts during the suite slows all of them alike, and the suite measures how far the host
+gave two full cores (two processes of a pure arithmetic loop against one).
 """
 import argparse
 import json
@@ -32,6 +35,52 @@ def run_bench(binary, packing, steps, threads, repeats, features="full", energy=
     return json.loads(out)
 
 
+def interleaved(binary, packings, steps, rounds):
+    """One dem-bench repeat per (packing, threads) per round; figures over the rounds."""
+    runs = {}
+    for _ in range(rounds):
+        for packing in packings:
+            for threads in (1, 2):
+                runs.setdefault((packing, threads), []).append(
+                    run_bench(binary, packing, steps, threads, 1))
+    out = []
+    for (packing, threads), rs in runs.items():
+        r = dict(rs[0])
+        r["repeats"] = len(rs)
+        for key in ("ns_per_contact_step", "ns_per_particle_step", "wall_s"):
+            values = sorted(x[key] for x in rs)
+            r[key] = values[len(values) // 2] if len(values) % 2 else 0.5 * (
+                values[len(values) // 2 - 1] + values[len(values) // 2])
+            if key != "wall_s":
+                r[key + "_min"], r[key + "_max"] = values[0], values[-1]
+        for key in ("contacts", "pairs", "rebuilds"):
+            r[key] = sum(x[key] for x in rs) / len(rs)
+        out.append(r)
+    return out
+
+
+def arithmetic_loop(_):
+    x = 1.0
+    for _ in range(5_000_000):
+        x = x * 0.999999 + 1e-7
+    return x
+
+
+def two_core_ratio():
+    """Time of one pure-arithmetic process over that of two side by side (2.0: two full cores)."""
+    import multiprocessing as mp
+    import time
+
+    def timed(n):
+        start = time.perf_counter()
+        with mp.Pool(n) as pool:
+            pool.map(arithmetic_loop, range(n))
+        return time.perf_counter() - start
+    one = min(timed(1) for _ in range(2))
+    two = min(timed(2) for _ in range(2))
+    return 2.0 * one / two
+
+
 def fmt(r, key):
     return "%.1f (%.1f–%.1f)" % (r[key], r[key + "_min"], r[key + "_max"])
 
@@ -43,9 +92,12 @@ def table(results):
     for r in results["throughput"]:
         name = os.path.basename(r["packing"]).replace(".csv", "")
         if r["threads"] == 1:
-            one[name] = r["ns_per_contact_step"]
-        speedup = one.get(name, r["ns_per_contact_step"]) / r["ns_per_contact_step"]
-        rows.append("| %s | %d | %s | %s | %.2f× | %.0f |" % (
+            one[name] = r
+        base = one.get(name, r)
+        speedup = "%.2f× (fastest %.2f×)" % (
+            base["ns_per_contact_step"] / r["ns_per_contact_step"],
+            base["ns_per_contact_step_min"] / r["ns_per_contact_step_min"])
+        rows.append("| %s | %d | %s | %s | %s | %.0f |" % (
             name, r["threads"], fmt(r, "ns_per_particle_step"), fmt(r, "ns_per_contact_step"),
             speedup, r["contacts"]))
     rows += ["", "| features (N20000, 1 thread) | ns / contact-step | vs full |", "|---|---|---|"]
@@ -61,9 +113,11 @@ def table(results):
         rows.append("| %.2f | %.0f | %d | %s |" % (skin, r["pairs"], r["rebuilds"],
                                                   fmt(r, "ns_per_contact_step")))
     meta = results["machine"]
-    rows += ["", "Median of %d repeats of %d steps (min–max), %s, load average %.2f at the start, "
-             "%s." % (results["repeats"], results["steps"], meta["cpu"], meta["load_average"],
-                      meta["date"])]
+    rows += ["", "Median of %d interleaved rounds (throughput) or %d repeats (features, skins) "
+             "of %d steps (min–max), %s, load average %.2f at the start, %s. Host check: two "
+             "arithmetic processes ran %.2f× as fast as one (2.00: two full cores)." % (
+                 results["rounds"], results["repeats"], results["steps"], meta["cpu"], meta["load_average"],
+                 meta["date"], meta["two_core_ratio"])]
     return "\n".join(rows)
 
 
@@ -92,6 +146,8 @@ def main():
     ap.add_argument("--shared", required=True, help="the shared folder (holds bench/*.csv)")
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--rounds", type=int, default=5,
+                    help="interleaved rounds of the throughput runs (1 and 2 threads)")
     ap.add_argument("--out", default="bench/results.json")
     ap.add_argument("--readme", default="README.md")
     args = ap.parse_args()
@@ -100,15 +156,13 @@ def main():
           file=sys.stderr)
     packings = [os.path.join(args.shared, "bench", p + ".csv")
                 for p in ("packing_N4000", "packing_N20000")]
-    results = {"steps": args.steps, "repeats": args.repeats, "throughput": [], "features": [],
+    results = {"steps": args.steps, "repeats": args.repeats, "rounds": args.rounds,
+               "throughput": [], "features": [],
                "skins": [],
                "machine": {"cpu": cpu_name(), "load_average": load,
                            "date": subprocess.run(["date", "-u", "+%Y-%m-%d"],
                                                   capture_output=True, text=True).stdout.strip()}}
-    for packing in packings:
-        for threads in (1, 2):
-            results["throughput"].append(
-                run_bench(args.bin, packing, args.steps, threads, args.repeats))
+    results["throughput"] = interleaved(args.bin, packings, args.steps, args.rounds)
     for features, energy in (("full", "on"), ("full", "off"), ("no-rolling", "on"),
                              ("no-dashpots", "on"), ("plain", "on")):
         results["features"].append(
@@ -116,6 +170,7 @@ def main():
     for skin in SKINS:
         results["skins"].append(
             run_bench(args.bin, packings[1], args.steps, 1, args.repeats, skin=skin))
+    results["machine"]["two_core_ratio"] = two_core_ratio()
     write_atomically(args.out, json.dumps(results, indent=2) + "\n")
     text = table(results)
     print(text)

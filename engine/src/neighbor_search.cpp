@@ -150,7 +150,14 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
   // Contiguous particle ranges per thread, concatenated in range order: the same list for
   // any thread count.
   if (n < 2048) threads = 1;  // thread start-up costs more than a small search
-  std::vector<std::vector<PairCandidate>> parts(threads);
+  if (threads == 1) {
+    for (uint32_t a = 0; a < n; ++a) search_from(a, grid, x, radius, kind, cell, skin, out);
+    return;
+  }
+  // Each thread's part lives on between searches: fresh buffers of megabytes cost page
+  // faults at every rebuild.
+  static thread_local std::vector<PairCandidate> part;
+  std::vector<size_t> part_size(threads), part_begin(threads + 1, 0);
 #pragma omp parallel num_threads(threads)
   {
     int t = 0;
@@ -159,13 +166,17 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
 #endif
     const uint32_t lo = static_cast<uint32_t>(uint64_t(n) * t / threads);
     const uint32_t hi = static_cast<uint32_t>(uint64_t(n) * (t + 1) / threads);
-    parts[t].reserve((hi - lo) * 8);
-    for (uint32_t a = lo; a < hi; ++a) search_from(a, grid, x, radius, kind, cell, skin, parts[t]);
+    part.clear();
+    for (uint32_t a = lo; a < hi; ++a) search_from(a, grid, x, radius, kind, cell, skin, part);
+    part_size[t] = part.size();
+#pragma omp barrier
+#pragma omp single
+    {
+      for (int k = 0; k < threads; ++k) part_begin[k + 1] = part_begin[k] + part_size[k];
+      out.resize(part_begin[threads]);
+    }
+    std::copy(part.begin(), part.end(), out.begin() + static_cast<std::ptrdiff_t>(part_begin[t]));
   }
-  size_t total = 0;
-  for (const auto& p : parts) total += p.size();
-  out.reserve(total);
-  for (const auto& p : parts) out.insert(out.end(), p.begin(), p.end());
 }
 
 void find_pairs_brute_force(const std::vector<Vec3>& x, const std::vector<double>& radius,

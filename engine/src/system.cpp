@@ -292,7 +292,7 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
   static const std::vector<StoredContact> none;
   const HistoriesByParticle by_particle(particles, attach ? *histories : none);
 
-  std::vector<PairCandidate> found;
+  std::vector<PairCandidate>& found = candidates;
   find_pairs(reference_positions, particles.radius, particles.kind, reference_cell, numerics.skin,
              found);
   const Particles& p = particles;

@@ -7,6 +7,7 @@
 #include "dem/contacts.hpp"
 #include "dem/energy_ledger.hpp"
 #include "dem/material.hpp"
+#include "dem/neighbor_search.hpp"
 #include "dem/particles.hpp"
 #include "dem/walls.hpp"
 
@@ -93,6 +94,8 @@ class System {
     double v[4];
   };
   std::vector<PaddedSum> inner_force, inner_torque;
+  // The last search's candidate pairs: kept so that a rebuild reuses the memory.
+  std::vector<PairCandidate> candidates;
 
   void validate_scene() const;
   void derive_masses();
