@@ -310,9 +310,11 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
       block_of[i] = static_cast<uint32_t>(b);
 
   // Orient each pair by id, then order them block by block: first each block's inner pairs,
-  // then the crossing pairs, grouped by the lower of their two blocks (so that the thread
-  // owning that block evaluates them, mostly from its own cache). Inside each group the pairs
-  // touching now come before those only within the skin, in search order: a counting sort.
+  // then the crossing pairs, grouped by the block of their particle 1 (the thread owning that
+  // block evaluates them, with one end and often both in its own cache; particle 1 has the
+  // smaller id, so a thread gets about as many pairs across the threads' border as the other
+  // thread does, where grouping by the lower block gave them all to one). Inside each group the
+  // pairs touching now come before those only within the skin, in search order: a counting sort.
   // Separated pairs then sit together at a group's end, where whole batches are skipped.
   std::vector<uint32_t> group(m);
   std::vector<uint32_t> start(4 * blocks + 1, 0);
@@ -407,7 +409,7 @@ constexpr uint32_t crossing_chunk = 512;
 struct ThreadShare {
   uint32_t block_begin = 0, block_end = 0;
   uint32_t particle_begin = 0, particle_end = 0;
-  // The crossing chunks whose first pair has its lower block among the thread's blocks.
+  // The crossing chunks whose first pair has its particle 1 in one of the thread's blocks.
   uint32_t chunk_begin = 0, chunk_end = 0;
 };
 
@@ -734,9 +736,9 @@ void System::compute_forces_with(const Law& law) {
         inner_force[i] = inner_torque[i] = PaddedSum{};
       evaluate_pairs<Track, true>(law, pl.pair_begin[b], pl.pair_begin[b + 1], item_energy[b]);
     }
-    // Pairs across blocks: results per pair, by the thread owning the lower block, which
-    // holds one end's data in its cache, and mostly both (dynamic chunks, which ignored that,
-    // cost 2.3 times the processor time on two threads) ...
+    // Pairs across blocks: results per pair, by the thread owning particle 1's block, which
+    // holds that end's data in its cache (chunks dealt to whichever thread was free cost 2.3
+    // times the processor time on two threads as on one) ...
     for (uint32_t c = share.chunk_begin; c < share.chunk_end; ++c) {
       const uint32_t begin = first + c * crossing_chunk;
       evaluate_pairs<Track, false>(law, begin, std::min(m, begin + crossing_chunk),

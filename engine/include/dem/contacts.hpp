@@ -85,7 +85,7 @@ enum PairFlag : uint8_t { pair_active = 1, pair_slip = 2, pair_rolling_slip = 4 
 // thread count. The particles (sorted along a space-filling curve) are cut into a fixed number
 // of blocks of consecutive indices; the pairs with both particles in block b come first, block
 // by block, and their forces are added straight onto the particles in pair order. The pairs
-// across blocks come last, grouped by the lower of their blocks: their results are stored per
+// across blocks come last, grouped by the block of particle 1: their results are stored per
 // pair and then added per particle in pair order through the slots.
 struct PairList {
   std::vector<uint32_t> p1, p2;  // particle indices (id[p1] < id[p2], or p1 == p2)
@@ -100,7 +100,7 @@ struct PairList {
   // Blocks: particles [particle_begin[b], particle_begin[b+1]) and their inner pairs
   // [pair_begin[b], pair_begin[b+1]); pairs from pair_begin.back() on cross blocks.
   std::vector<uint32_t> particle_begin, pair_begin;
-  // The crossing pairs whose lower block is b: [crossing_group_begin[b],
+  // The crossing pairs whose particle 1 is in block b: [crossing_group_begin[b],
   // crossing_group_begin[b+1]); the last entry is size().
   std::vector<uint32_t> crossing_group_begin;
   // Crossing pairs only: what the last step gave each end, share[2k] to particle 1 and
