@@ -495,7 +495,9 @@ struct AffineMotion {
   Vec3 origin, translation;
 };
 
-AffineMotion affine_motion_since_rebuild(const System& s) {
+// position(i): particle i's position now (or at the end of the step being taken).
+template <class Position>
+AffineMotion affine_motion_since_rebuild(const System& s, Position position) {
   const Mat3 h0 = cell_matrix(s.reference_cell);
   AffineMotion m;
   m.gradient = (cell_matrix(s.cell) - h0) * h0.inverse();
@@ -506,7 +508,7 @@ AffineMotion affine_motion_since_rebuild(const System& s) {
     const uint32_t b = s.walls.bottom().pebbles[0], t = s.walls.top().pebbles[0];
     const Vec3& xb0 = s.reference_positions[b];
     const Vec3& xt0 = s.reference_positions[t];
-    const Vec3 db = s.particles.x[b] - xb0, dt = s.particles.x[t] - xt0;
+    const Vec3 db = position(b) - xb0, dt = position(t) - xt0;
     const double height = xt0.z() - xb0.z();
     if (height > 0.0) m.gradient.col(2) = (dt - db) / height;
     m.origin = xb0;
@@ -534,28 +536,43 @@ struct TopTwo {
 #pragma omp declare reduction(top_two:TopTwo \
                               : omp_out.merge(omp_in)) initializer(omp_priv = TopTwo{})
 
+// With u the displacement since the rebuild less the affine motion, a pair left out of the
+// list (reference gap >= skin) can touch only once |u_i| + |u_j| + |G| (2 r_max + skin)
+// reaches the skin: a bound on the two largest |u|, not twice the largest, so that one
+// rattler in free flight does not set the rebuild rate alone.
+struct RebuildBound {
+  Mat3 gradient;
+  Vec3 shift;
+  double deformation;  // m, |G| (2 r_max + skin)
+  template <class Position>
+  RebuildBound(const System& s, double largest_radius, Position position) {
+    const AffineMotion affine = affine_motion_since_rebuild(s, position);
+    gradient = affine.gradient;
+    shift = affine.translation - gradient * affine.origin;
+    deformation = gradient.norm() * (2.0 * largest_radius + s.numerics.skin);
+  }
+  // |u|^2 of a particle now at x, at x0 at the rebuild.
+  double squared_leftover(const Vec3& x, const Vec3& x0) const {
+    return (x - x0 - gradient * x0 - shift).squaredNorm();
+  }
+  bool exceeded(const TopTwo& largest, double skin) const {
+    return std::sqrt(largest.first) + std::sqrt(largest.second) + deformation > skin;
+  }
+};
+
 }  // namespace
 
 bool System::needs_rebuild() const {
-  // With u the displacement since the rebuild less the affine motion, a pair left out of the
-  // list (reference gap >= skin) can touch only once |u_i| + |u_j| + |G| (2 r_max + skin)
-  // reaches the skin: a bound on the two largest |u|, not twice the largest, so that one
-  // rattler in free flight does not set the rebuild rate alone.
   const Particles& p = particles;
-  const AffineMotion affine = affine_motion_since_rebuild(*this);
-  const Mat3& g = affine.gradient;
-  const Vec3 shift = affine.translation - g * affine.origin;
+  const RebuildBound bound(*this, largest_radius, [&](uint32_t i) { return p.x[i]; });
   TopTwo largest;
 #pragma omp parallel reduction(top_two : largest) if (run_parallel())
   {
     const ThreadShare share = share_of(thread_number(), team_size());
-    for (uint32_t i = share.particle_begin; i < share.particle_end; ++i) {
-      const Vec3& x0 = reference_positions[i];
-      largest.add((p.x[i] - x0 - g * x0 - shift).squaredNorm());
-    }
+    for (uint32_t i = share.particle_begin; i < share.particle_end; ++i)
+      largest.add(bound.squared_leftover(p.x[i], reference_positions[i]));
   }
-  const double deformation = g.norm() * (2.0 * largest_radius + numerics.skin);
-  return std::sqrt(largest.first) + std::sqrt(largest.second) + deformation > numerics.skin;
+  return bound.exceeded(largest, numerics.skin);
 }
 
 // Heat and boundary work of a range of pairs, added pair by pair in pair order (J).
@@ -806,25 +823,35 @@ void System::advance() {
   Particles& p = particles;
   const double dt = numerics.dt;
   set_wall_kinematics();
-#pragma omp parallel if (run_parallel())
-  {
-    const ThreadShare share = share_of(thread_number(), team_size());
-    for (uint32_t i = share.particle_begin; i < share.particle_end; ++i) {
-      if (p.kind[i] == Kind::grain) {
-        p.v[i] += p.force[i] * (p.inv_mass[i] * dt);
-        p.w[i] += p.torque[i] * (p.inv_inertia[i] * dt);
-      }
-      p.x[i] += p.v[i] * dt;
-    }
-  }
   for (Wall& wall : walls.list) {
     wall.z += wall.velocity.z() * dt;
     wall.displacement += wall.velocity * dt;
   }
   cell.advance(dt);
+  auto next_velocity = [&](uint32_t i) -> Vec3 {
+    return p.kind[i] == Kind::grain ? Vec3(p.v[i] + p.force[i] * (p.inv_mass[i] * dt)) : p.v[i];
+  };
+  // The rebuild check rides on the integration loop (one pass over the particles, not two):
+  // its affine motion needs the reference pebbles' positions at the end of this step, which
+  // are computed here exactly as the loop will compute them.
+  const RebuildBound bound(*this, largest_radius,
+                           [&](uint32_t i) -> Vec3 { return p.x[i] + next_velocity(i) * dt; });
+  TopTwo largest;
+#pragma omp parallel reduction(top_two : largest) if (run_parallel())
+  {
+    const ThreadShare share = share_of(thread_number(), team_size());
+    for (uint32_t i = share.particle_begin; i < share.particle_end; ++i) {
+      if (p.kind[i] == Kind::grain) {
+        p.v[i] = next_velocity(i);
+        p.w[i] += p.torque[i] * (p.inv_inertia[i] * dt);
+      }
+      p.x[i] += p.v[i] * dt;
+      largest.add(bound.squared_leftover(p.x[i], reference_positions[i]));
+    }
+  }
   time += dt;
   ++step;
-  if (needs_rebuild()) rebuild();
+  if (bound.exceeded(largest, numerics.skin)) rebuild();
 }
 
 double System::centre_z() const {
