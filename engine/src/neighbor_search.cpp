@@ -160,20 +160,23 @@ void find_pairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
   std::vector<size_t> part_size(threads), part_begin(threads + 1, 0);
 #pragma omp parallel num_threads(threads)
   {
-    int t = 0;
+    // The team may be smaller than asked for (OMP_DYNAMIC, thread limits): split among those
+    // that came, so that no particle goes unsearched.
+    int t = 0, team = 1;
 #ifdef _OPENMP
     t = omp_get_thread_num();
+    team = omp_get_num_threads();
 #endif
-    const uint32_t lo = static_cast<uint32_t>(uint64_t(n) * t / threads);
-    const uint32_t hi = static_cast<uint32_t>(uint64_t(n) * (t + 1) / threads);
+    const uint32_t lo = static_cast<uint32_t>(uint64_t(n) * t / team);
+    const uint32_t hi = static_cast<uint32_t>(uint64_t(n) * (t + 1) / team);
     part.clear();
     for (uint32_t a = lo; a < hi; ++a) search_from(a, grid, x, radius, kind, cell, skin, part);
     part_size[t] = part.size();
 #pragma omp barrier
 #pragma omp single
     {
-      for (int k = 0; k < threads; ++k) part_begin[k + 1] = part_begin[k] + part_size[k];
-      out.resize(part_begin[threads]);
+      for (int k = 0; k < team; ++k) part_begin[k + 1] = part_begin[k] + part_size[k];
+      out.resize(part_begin[team]);
     }
     std::copy(part.begin(), part.end(), out.begin() + static_cast<std::ptrdiff_t>(part_begin[t]));
   }
