@@ -426,19 +426,16 @@ ThreadShare System::share_of(int thread, int threads) const {
   // Block b goes to the thread whose share of all pairs holds the block's middle pair,
   // counting for each block its inner pairs and the crossing pairs it evaluates.
   const uint64_t m = pl.size();
-  std::vector<uint64_t> before(blocks + 1, 0);  // pairs of the blocks before b
-  for (uint32_t b = 0; b < blocks; ++b)
-    before[b + 1] = before[b] + (pl.pair_begin[b + 1] - pl.pair_begin[b]) +
-                    (pl.crossing_group_begin[b + 1] - pl.crossing_group_begin[b]);
-  auto owner = [&](uint32_t b) {
-    const uint64_t middle = before[b] + before[b + 1];  // twice the middle
-    return m == 0
-               ? static_cast<int>(uint64_t(b) * threads / blocks)
-               : static_cast<int>(std::min<uint64_t>(middle * threads / (2 * m + 1), threads - 1));
-  };
+  uint64_t before = 0;  // pairs of the blocks before b
   share.block_begin = blocks;
   for (uint32_t b = 0; b < blocks; ++b) {
-    const int t = owner(b);
+    const uint64_t own = (pl.pair_begin[b + 1] - pl.pair_begin[b]) +
+                         (pl.crossing_group_begin[b + 1] - pl.crossing_group_begin[b]);
+    const uint64_t middle = 2 * before + own;  // twice the middle
+    before += own;
+    const int t =
+        m == 0 ? static_cast<int>(uint64_t(b) * threads / blocks)
+               : static_cast<int>(std::min<uint64_t>(middle * threads / (2 * m + 1), threads - 1));
     if (t == thread && share.block_begin == blocks) share.block_begin = b;
     if (t <= thread) share.block_end = b + 1;
   }
