@@ -152,7 +152,7 @@ void System::wrap_positions() {
 
 void System::rebuild() {
   // Collect the live histories under keys that do not depend on how particles are wrapped.
-  std::vector<StoredContact> live = live_contacts();
+  collect_live_contacts(live_histories);
   wrap_positions();
   sort_particles_spatially();
   reference_positions = particles.x;
@@ -160,7 +160,7 @@ void System::rebuild() {
   ++rebuild_count;
   // A live history without a pair now belongs to spheres that separated; it would be
   // cleared at the next evaluation anyway.
-  build_pairs(&live, false);
+  build_pairs(&live_histories, false);
 }
 
 namespace {
@@ -233,12 +233,20 @@ void System::sort_particles_spatially() {
     for (uint32_t& i : wall.pebbles) i = new_index[i];
 }
 
-std::vector<StoredContact> System::live_contacts() const {
-  std::vector<StoredContact> out;
+void System::collect_live_contacts(std::vector<StoredContact>& out) const {
+  size_t live = 0;
+  for (size_t c = 0; c < pairs.size(); ++c) live += pairs.active(c);
+  out.clear();
+  out.reserve(live);
   for (size_t c = 0; c < pairs.size(); ++c)
     if (pairs.active(c))
       out.push_back(
           {key_of(particles, pairs.p1[c], pairs.p2[c], pairs.image[c]), pairs.history(c)});
+}
+
+std::vector<StoredContact> System::live_contacts() const {
+  std::vector<StoredContact> out;
+  collect_live_contacts(out);
   return out;
 }
 
@@ -468,6 +476,14 @@ int thread_number() {
 int team_size() {
 #ifdef _OPENMP
   return omp_get_num_threads();
+#else
+  return 1;
+#endif
+}
+
+int largest_team() {
+#ifdef _OPENMP
+  return omp_get_max_threads();
 #else
   return 1;
 #endif
@@ -741,6 +757,8 @@ void System::compute_forces_with(const Law& law) {
   // Each block and each chunk of crossing pairs has its own energy sum, added in that order
   // afterwards, so who evaluates an item never changes a bit.
   std::vector<PairEnergySum> item_energy(blocks + chunks);
+  if (border_particles.size() < static_cast<size_t>(largest_team()))
+    border_particles.resize(largest_team());
 #pragma omp parallel if (run_parallel())
   {
     const ThreadShare share = share_of(thread_number(), team_size());
@@ -758,9 +776,14 @@ void System::compute_forces_with(const Law& law) {
       evaluate_pairs<Track, false>(law, begin, std::min(m, begin + crossing_chunk),
                                    item_energy[blocks + c]);
     }
-#pragma omp barrier
-    // ... then added per particle in pair order, by the thread that owns the particle.
-    for (uint32_t i = share.particle_begin; i < share.particle_end; ++i) {
+    // ... then added per particle in pair order, by the thread that owns the particle: at
+    // once where the thread evaluated all of the particle's pairs itself, after the barrier
+    // where the other threads have a share in it. The work done before the barrier evens out
+    // the threads' waits there (one core is often the slower at the pairs, the other at the
+    // sums), and the order of every sum stays as it was.
+    const uint32_t own_begin = 2 * share.chunk_begin * crossing_chunk;
+    const uint32_t own_end = 2 * share.chunk_end * crossing_chunk;
+    auto sum_onto = [&](uint32_t i) {
       const uint32_t end = pl.offset[i + 1];
       const double* fi = inner_force[i].v;
       const double* ti = inner_torque[i].v;
@@ -772,7 +795,20 @@ void System::compute_forces_with(const Law& law) {
       }
       p.force[i] = f;
       p.torque[i] = t;
+    };
+    std::vector<uint32_t>& shared = border_particles[thread_number()];
+    shared.clear();
+    for (uint32_t i = share.particle_begin; i < share.particle_end; ++i) {
+      bool own = true;
+      for (uint32_t s = pl.offset[i]; s < pl.offset[i + 1] && own; ++s)
+        own = pl.slot[s] >= own_begin && pl.slot[s] < own_end;
+      if (own)
+        sum_onto(i);
+      else
+        shared.push_back(i);
     }
+#pragma omp barrier
+    for (uint32_t i : shared) sum_onto(i);
   }
   if constexpr (Track) {
     PairEnergySum total;

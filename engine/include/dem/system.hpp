@@ -94,9 +94,15 @@ class System {
     double v[4];
   };
   std::vector<PaddedSum> inner_force, inner_torque;
-  // The last search's candidate pairs: kept so that a rebuild reuses the memory.
+  // Per thread: its particles with a share from a pair another thread evaluates (scratch).
+  std::vector<std::vector<uint32_t>> border_particles;
+  // The last search's candidate pairs and the histories a rebuild carries over: kept so that
+  // a rebuild reuses their memory (fresh megabytes cost page faults each time, which on some
+  // hosts took longer than the search).
   std::vector<PairCandidate> candidates;
+  std::vector<StoredContact> live_histories;
 
+  void collect_live_contacts(std::vector<StoredContact>& out) const;
   void validate_scene() const;
   void derive_masses();
   void wrap_positions();
