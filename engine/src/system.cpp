@@ -588,8 +588,10 @@ bool System::needs_rebuild() const {
   return bound.exceeded(largest, numerics.skin);
 }
 
-// Heat and boundary work of a range of pairs, added pair by pair in pair order (J).
-struct PairEnergySum {
+// Heat and boundary work of a range of pairs, added pair by pair in pair order (J). One cache
+// line each: two threads adding into neighbouring sums of one line made N4000 run no faster
+// on two threads than on one.
+struct alignas(64) PairEnergySum {
   double slip = 0.0, rolling = 0.0, damping = 0.0, work = 0.0;
   void add(const PairEnergySum& o) {
     slip += o.slip;
@@ -605,7 +607,7 @@ struct PairEnergySum {
 // pairs add their forces and moments straight onto the particles, in pair order; crossing
 // pairs store each end's share for the per-particle pass.
 template <bool Track, bool Inner, class Law>
-void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEnergySum& sum) {
+void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEnergySum& total) {
   using namespace batch;
   Particles& p = particles;
   PairList& pl = pairs;
@@ -621,6 +623,8 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
   const Vec3& rate = cell.strain_rate;
   vi lane_offset;
   for (int l = 0; l < lanes; ++l) lane_offset[l] = l;
+  // Summed here, in registers, and stored once: stores to the pair columns could alias it.
+  PairEnergySum sum = total;
 
   for (uint32_t g = begin; g < end; g += lanes) {
     const int count = static_cast<int>(std::min<uint32_t>(lanes, end - g));
@@ -744,6 +748,7 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
       }
     }
   }
+  total = sum;
 }
 
 template <bool Track, class Law>
