@@ -326,7 +326,10 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
   // Separated pairs then sit together at a group's end, where whole batches are skipped.
   std::vector<uint32_t> group(m);
   std::vector<uint32_t> start(4 * blocks + 1, 0);
-  for (size_t c = 0; c < m; ++c) {
+  const long candidate_count = static_cast<long>(m);
+#pragma omp parallel for schedule(static) if (n > static_cast <size_t>(parallel_threshold))
+  for (long candidate = 0; candidate < candidate_count; ++candidate) {
+    const size_t c = static_cast<size_t>(candidate);
     if (p.id[found[c].a] > p.id[found[c].b]) {
       std::swap(found[c].a, found[c].b);
       found[c].image = -found[c].image;
@@ -338,8 +341,8 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
     const double reach = p.radius[a] + p.radius[b];
     const uint32_t separated = d.squaredNorm() < reach * reach ? 0 : 1;
     group[c] = 2 * (ba == bb ? ba : static_cast<uint32_t>(blocks) + ba) + separated;
-    ++start[group[c] + 1];
   }
+  for (size_t c = 0; c < m; ++c) ++start[group[c] + 1];
   for (size_t g = 0; g < 4 * blocks; ++g) start[g + 1] += start[g];
   pl.pair_begin.resize(blocks + 1);
   pl.crossing_group_begin.resize(blocks + 1);
@@ -357,9 +360,21 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
   pl.flags.assign(m, 0);
   pl.force.assign_zero(m);
   pl.normal_spring.assign(m, 0.0);
+  // Where each candidate goes is fixed first, in search order; then the pairs are filled in
+  // parallel, each thread writing a run of the list (finding a pair's history among its
+  // particle's is most of a rebuild's serial time).
+  std::vector<uint32_t>& source = group;  // reused: source[c] = candidate at pair c
+  {
+    std::vector<uint32_t> destination(m);
+    for (size_t f = 0; f < m; ++f) destination[f] = start[group[f]]++;
+    for (size_t f = 0; f < m; ++f) source[destination[f]] = static_cast<uint32_t>(f);
+  }
   size_t attached = 0;
-  for (size_t f = 0; f < m; ++f) {
-    const size_t c = start[group[f]]++;
+  const long pair_count = static_cast<long>(m);
+#pragma omp parallel for schedule(static) reduction(+ : attached) \
+    if (n > static_cast<size_t>(parallel_threshold))
+  for (long pair = 0; pair < pair_count; ++pair) {
+    const size_t c = static_cast<size_t>(pair), f = source[c];
     const uint32_t i = found[f].a, j = found[f].b;
     pl.p1[c] = i;
     pl.p2[c] = j;
@@ -801,7 +816,7 @@ void System::compute_forces_with(const Law& law) {
       p.force[i] = f;
       p.torque[i] = t;
     };
-    std::vector<uint32_t>& shared = border_particles[thread_number()];
+    std::vector<uint32_t>& shared = border_particles[thread_number()].index;
     shared.clear();
     for (uint32_t i = share.particle_begin; i < share.particle_end; ++i) {
       bool own = true;

@@ -94,8 +94,12 @@ class System {
     double v[4];
   };
   std::vector<PaddedSum> inner_force, inner_torque;
-  // Per thread: its particles with a share from a pair another thread evaluates (scratch).
-  std::vector<std::vector<uint32_t>> border_particles;
+  // Per thread: its particles with a share from a pair another thread evaluates (scratch),
+  // each list on its own cache line.
+  struct alignas(64) ParticleList {
+    std::vector<uint32_t> index;
+  };
+  std::vector<ParticleList> border_particles;
   // The last search's candidate pairs and the histories a rebuild carries over: kept so that
   // a rebuild reuses their memory (fresh megabytes cost page faults each time, which on some
   // hosts took longer than the search).
