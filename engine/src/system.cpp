@@ -651,6 +651,18 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
     }();
     const vi i = full ? load_index(pl.p1.data() + g) : gather(pl.p1.data(), pair);
     const vi j = full ? load_index(pl.p2.data() + g) : gather(pl.p2.data(), pair);
+    if constexpr (!Inner) {
+      // A crossing pair's far end is in another block, often in another core's cache: its
+      // lines are asked for two batches ahead.
+      const uint32_t ahead = g + 2 * lanes;
+      if (ahead + lanes <= end)
+        for (int l = 0; l < lanes; ++l) {
+          const uint32_t far = pl.p2[ahead + l];
+          __builtin_prefetch(x + 3 * far);
+          __builtin_prefetch(v + 3 * far);
+          __builtin_prefetch(w + 3 * far);
+        }
+    }
 
     Input in;
     in.x1 = gather3(x, i);
@@ -803,25 +815,33 @@ void System::compute_forces_with(const Law& law) {
     // sums), and the order of every sum stays as it was.
     const uint32_t own_begin = 2 * share.chunk_begin * crossing_chunk;
     const uint32_t own_end = 2 * share.chunk_end * crossing_chunk;
+    // Local pointers: the stores of the sums could alias the vectors' own pointers.
+    const uint32_t* const offset = pl.offset.data();
+    const uint32_t* const slot = pl.slot.data();
+    const PairList::Share* const shares = pl.share.data();
+    const PaddedSum* const inner_f = inner_force.data();
+    const PaddedSum* const inner_t = inner_torque.data();
+    Vec3* const force = p.force.data();
+    Vec3* const torque = p.torque.data();
     auto sum_onto = [&](uint32_t i) {
-      const uint32_t end = pl.offset[i + 1];
-      const double* fi = inner_force[i].v;
-      const double* ti = inner_torque[i].v;
+      const uint32_t end = offset[i + 1];
+      const double* fi = inner_f[i].v;
+      const double* ti = inner_t[i].v;
       Vec3 f(fi[0], fi[1], fi[2]), t(ti[0], ti[1], ti[2]);
-      for (uint32_t s = pl.offset[i]; s < end; ++s) {
-        const PairList::Share& share_of_pair = pl.share[pl.slot[s]];
+      for (uint32_t s = offset[i]; s < end; ++s) {
+        const PairList::Share& share_of_pair = shares[slot[s]];
         f += share_of_pair.force;
         t += share_of_pair.torque;
       }
-      p.force[i] = f;
-      p.torque[i] = t;
+      force[i] = f;
+      torque[i] = t;
     };
     std::vector<uint32_t>& shared = border_particles[thread_number()].index;
     shared.clear();
     for (uint32_t i = share.particle_begin; i < share.particle_end; ++i) {
       bool own = true;
-      for (uint32_t s = pl.offset[i]; s < pl.offset[i + 1] && own; ++s)
-        own = pl.slot[s] >= own_begin && pl.slot[s] < own_end;
+      for (uint32_t s = offset[i]; s < offset[i + 1] && own; ++s)
+        own = slot[s] >= own_begin && slot[s] < own_end;
       if (own)
         sum_onto(i);
       else
@@ -893,13 +913,32 @@ void System::advance() {
 #pragma omp parallel reduction(top_two : largest) if (run_parallel())
   {
     const ThreadShare share = share_of(thread_number(), team_size());
+    // Local pointers and a local bound: stores through Vec3 could alias the vectors' own
+    // pointers, which the loop then reloaded from memory at every particle.
+    const RebuildBound local_bound = bound;
+    Vec3* const x = p.x.data();
+    Vec3* const v = p.v.data();
+    Vec3* const w = p.w.data();
+    const Vec3* const force = p.force.data();
+    const Vec3* const torque = p.torque.data();
+    const Vec3* const x0 = reference_positions.data();
+    const double* const inv_mass = p.inv_mass.data();
+    const double* const inv_inertia = p.inv_inertia.data();
+    const Kind* const kind = p.kind.data();
     for (uint32_t i = share.particle_begin; i < share.particle_end; ++i) {
-      if (p.kind[i] == Kind::grain) {
-        p.v[i] = next_velocity(i);
-        p.w[i] += p.torque[i] * (p.inv_inertia[i] * dt);
+      // A border particle's lines are also in the other core's cache: asking for them to be
+      // written well ahead overlaps the wait for the other copy to be dropped.
+      if (i + 16 < share.particle_end) {
+        __builtin_prefetch(x[i + 16].data(), 1);
+        __builtin_prefetch(v[i + 16].data(), 1);
+        __builtin_prefetch(w[i + 16].data(), 1);
       }
-      p.x[i] += p.v[i] * dt;
-      largest.add(bound.squared_leftover(p.x[i], reference_positions[i]));
+      if (kind[i] == Kind::grain) {
+        v[i] = v[i] + force[i] * (inv_mass[i] * dt);
+        w[i] += torque[i] * (inv_inertia[i] * dt);
+      }
+      x[i] += v[i] * dt;
+      largest.add(local_bound.squared_leftover(x[i], x0[i]));
     }
   }
   time += dt;
