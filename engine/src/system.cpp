@@ -465,12 +465,22 @@ ThreadShare System::share_of(int thread, int threads) const {
   if (share.block_begin > share.block_end) share.block_begin = share.block_end;
   share.particle_begin = pl.particle_begin[share.block_begin];
   share.particle_end = pl.particle_begin[share.block_end];
+  // A chunk goes to the thread owning the block of its middle pair: a chunk across two
+  // threads' groups then goes to the one with more of its pairs (by its first pair, one
+  // thread got 23 % more crossing pairs than the other on N20000).
   const uint32_t first = static_cast<uint32_t>(pl.crossing_begin());
-  auto chunk_at = [&](uint32_t pair) {
-    return (pair - first + crossing_chunk - 1) / crossing_chunk;
+  const uint32_t chunks = static_cast<uint32_t>((m - first + crossing_chunk - 1) / crossing_chunk);
+  auto first_chunk_from = [&](uint32_t block) -> uint32_t {
+    if (block == blocks) return chunks;
+    const uint32_t pair = pl.crossing_group_begin[block] - first;  // from the first crossing
+    // The smallest c with c * chunk + chunk / 2 >= pair.
+    return pair <= crossing_chunk / 2
+               ? 0
+               : std::min(chunks,
+                          (pair - crossing_chunk / 2 + crossing_chunk - 1) / crossing_chunk);
   };
-  share.chunk_begin = chunk_at(pl.crossing_group_begin[share.block_begin]);
-  share.chunk_end = chunk_at(pl.crossing_group_begin[share.block_end]);
+  share.chunk_begin = first_chunk_from(share.block_begin);
+  share.chunk_end = first_chunk_from(share.block_end);
   return share;
 }
 
