@@ -1,7 +1,10 @@
 // dem-bench: throughput of the engine on the shared benchmark packings under the shared
 // protocol (shared/bench/README.md): constant-volume Lees-Edwards simple shear at 10 1/s,
 // Table 1 material, dt = 0.2 sqrt(m_min/k_n). Neighbour rebuilds and integration are timed;
-// loading the packing and counting contacts are not.
+// loading the packing, counting contacts and a warm-up are not. The warm-up runs up to and
+// including the first neighbour rebuild: that rebuild is the first to write the engine's
+// scratch memory, and on this VM the page faults of those fresh megabytes cost as much as
+// the rebuild itself, a one-off that the stages' 10^5-step runs never notice.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -28,6 +31,7 @@ struct Run {
   double mean_contacts;
   double mean_pairs;  // in the neighbour list, touching or not
   uint64_t rebuilds;
+  uint64_t warm_up_steps;
   std::string state_hash;  // of the state after the run
 };
 
@@ -49,6 +53,9 @@ Run run_once(const dem::System& loaded, uint64_t steps, double rate) {
   s.cell.shear_rate = rate;
   s.initialize();
   s.add_affine_velocity(dem::Vec3::Zero(), rate);
+  uint64_t warm_up = 0;
+  for (const uint64_t r0 = s.rebuild_count; s.rebuild_count == r0 && warm_up < steps; ++warm_up)
+    s.run(1);
   // Contacts are counted between timed chunks, as the mean over the run.
   const uint64_t chunks = std::min<uint64_t>(20, std::max<uint64_t>(1, steps));
   double wall = 0.0, contact_sum = 0.0, pair_sum = 0.0;
@@ -63,8 +70,8 @@ Run run_once(const dem::System& loaded, uint64_t steps, double rate) {
     contact_sum += static_cast<double>(active_contacts(s));
     pair_sum += static_cast<double>(s.pairs.size());
   }
-  return {wall, contact_sum / chunks, pair_sum / chunks, s.rebuild_count - rebuilds0,
-          dem::pipeline::state_hash(s)};
+  return {wall,    contact_sum / chunks,        pair_sum / chunks, s.rebuild_count - rebuilds0,
+          warm_up, dem::pipeline::state_hash(s)};
 }
 
 }  // namespace
@@ -130,7 +137,7 @@ int main(int argc, char** argv) {
     std::vector<double> per_particle, per_contact, walls;
     double contacts = 0, pairs = 0;
     std::string hash;
-    uint64_t rebuilds = 0;
+    uint64_t rebuilds = 0, warm_up_steps = 0;
     for (int r = 0; r < repeats; ++r) {
       const Run run = run_once(loaded, steps, rate);
       const double ns = run.wall_s * 1e9 / static_cast<double>(steps);
@@ -144,6 +151,7 @@ int main(int argc, char** argv) {
                                  run.state_hash + " after " + hash + "): not reproducible");
       hash = run.state_hash;
       rebuilds = run.rebuilds;
+      warm_up_steps = run.warm_up_steps;
     }
     const auto [pp_min, pp_max] = std::minmax_element(per_particle.begin(), per_particle.end());
     const auto [pc_min, pc_max] = std::minmax_element(per_contact.begin(), per_contact.end());
@@ -164,6 +172,7 @@ int main(int argc, char** argv) {
                             {"repeats", repeats},
                             {"wall_s", median(walls)},
                             {"rebuilds", rebuilds},
+                            {"warm_up_steps", warm_up_steps},
                             {"dt_s", loaded.numerics.dt},
                             {"critical_dt_s", critical},
                             {"energy_ledger", loaded.numerics.track_energy},
@@ -183,7 +192,8 @@ int main(int argc, char** argv) {
                   *pp_min, *pp_max);
       std::printf("  ns per contact-step:  %.1f (min %.1f, max %.1f)\n", median(per_contact),
                   *pc_min, *pc_max);
-      std::printf("  wall time per repeat: %.3f s\n", median(walls));
+      std::printf("  wall time per repeat: %.3f s (after %llu untimed warm-up steps)\n",
+                  median(walls), static_cast<unsigned long long>(warm_up_steps));
       std::printf("  state hash after the run: %s\n", hash.c_str());
     }
   } catch (const std::exception& e) {
