@@ -214,19 +214,37 @@ void System::sort_particles_spatially() {
   bool identity = true;
   for (size_t k = 0; k < n && identity; ++k) identity = order[k] == k;
   if (identity) return;
-  permute(p.id, order);
-  permute(p.kind, order);
-  permute(p.radius, order);
-  permute(p.mass, order);
-  permute(p.inertia, order);
-  permute(p.x, order);
-  permute(p.v, order);
-  permute(p.w, order);
-  permute(p.wraps, order);
-  permute(p.inv_mass, order);
-  permute(p.inv_inertia, order);
-  permute(p.force, order);
-  permute(p.torque, order);
+  // The arrays are independent: shared out among the threads, one array each at a time.
+  const bool parallel = n > static_cast<size_t>(parallel_threshold);
+#pragma omp parallel sections if (parallel)
+  {
+#pragma omp section
+    permute(p.id, order);
+#pragma omp section
+    permute(p.kind, order);
+#pragma omp section
+    permute(p.radius, order);
+#pragma omp section
+    permute(p.mass, order);
+#pragma omp section
+    permute(p.inertia, order);
+#pragma omp section
+    permute(p.x, order);
+#pragma omp section
+    permute(p.v, order);
+#pragma omp section
+    permute(p.w, order);
+#pragma omp section
+    permute(p.wraps, order);
+#pragma omp section
+    permute(p.inv_mass, order);
+#pragma omp section
+    permute(p.inv_inertia, order);
+#pragma omp section
+    permute(p.force, order);
+#pragma omp section
+    permute(p.torque, order);
+  }
   std::vector<uint32_t> new_index(n);
   for (size_t k = 0; k < n; ++k) new_index[order[k]] = static_cast<uint32_t>(k);
   for (Wall& wall : walls.list)
