@@ -41,14 +41,15 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(OpenSSL REQUIRED)
 find_package(GTest REQUIRED)
 
-# Engine version string recorded in provenance: git commit plus a dirty flag.
-execute_process(COMMAND git describe --always --dirty --abbrev=12
-                WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE DEM_GIT_DESCRIBE OUTPUT_STRIP_TRAILING_WHITESPACE
-                ERROR_QUIET)
-if(NOT DEM_GIT_DESCRIBE)
-  set(DEM_GIT_DESCRIBE "unknown")
-endif()
+# Engine version string recorded in provenance: git commit plus a dirty flag, stamped at every
+# build (cmake/write_engine_version.cmake).
+set(DEM_GENERATED_DIR ${CMAKE_BINARY_DIR}/generated)
+add_custom_target(engine_version_stamp
+                  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+                          -DOUTPUT=${DEM_GENERATED_DIR}/engine_version.inc
+                          -P ${CMAKE_SOURCE_DIR}/cmake/write_engine_version.cmake
+                  BYPRODUCTS ${DEM_GENERATED_DIR}/engine_version.inc
+                  COMMENT "Stamping the engine version")
 
 enable_testing()
 add_subdirectory(engine)

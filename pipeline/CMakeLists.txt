@@ -2,7 +2,9 @@
 file(GLOB DEM_PIPELINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(dem_pipeline ${DEM_PIPELINE_SOURCES})
 target_include_directories(dem_pipeline PUBLIC include)
-target_compile_definitions(dem_pipeline PRIVATE DEM_GIT_DESCRIBE="${DEM_GIT_DESCRIBE}"
+add_dependencies(dem_pipeline engine_version_stamp)
+target_include_directories(dem_pipeline PRIVATE ${DEM_GENERATED_DIR})
+target_compile_definitions(dem_pipeline PRIVATE
   DEM_COMPILER="${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}"
   DEM_BUILD_FLAGS="${CMAKE_BUILD_TYPE} ${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_RELEASE}")
 target_link_libraries(dem_pipeline PUBLIC dem_engine nlohmann_json::nlohmann_json spdlog::spdlog CLI11::CLI11

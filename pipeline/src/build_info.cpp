@@ -1,5 +1,7 @@
 #include "dem/pipeline/build_info.hpp"
 
+#include "engine_version.inc"  // DEM_GIT_DESCRIBE, written at each build
+
 namespace dem::pipeline {
 
 std::string engine_version() {

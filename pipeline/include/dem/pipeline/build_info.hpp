@@ -4,7 +4,7 @@
 
 namespace dem::pipeline {
 
-std::string engine_version();  // git describe --always --dirty at configure time
+std::string engine_version();  // git describe --always --dirty at build time
 std::string compiler();        // compiler id and version
 std::string build_flags();     // build type and optimisation flags
 
