@@ -4,8 +4,10 @@
 
 namespace dem::pipeline {
 
-std::string engine_version();  // git describe --always --dirty at build time
-std::string compiler();        // compiler id and version
-std::string build_flags();     // build type and optimisation flags
+// The last commit that changed the compiled sources (12 hex digits), "-dirty" when they have
+// uncommitted changes, "unknown" outside git; stamped at build time.
+std::string engine_version();
+std::string compiler();     // compiler id and version
+std::string build_flags();  // build type and optimisation flags
 
 }  // namespace dem::pipeline
