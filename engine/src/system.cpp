@@ -345,7 +345,8 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
   std::vector<uint32_t> group(m);
   std::vector<uint32_t> start(4 * blocks + 1, 0);
   const long candidate_count = static_cast<long>(m);
-#pragma omp parallel for schedule(static) if (n > static_cast <size_t>(parallel_threshold))
+  const bool parallel = n > static_cast<size_t>(parallel_threshold);
+#pragma omp parallel for schedule(static) if (parallel)
   for (long candidate = 0; candidate < candidate_count; ++candidate) {
     const size_t c = static_cast<size_t>(candidate);
     if (p.id[found[c].a] > p.id[found[c].b]) {
@@ -389,8 +390,7 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
   }
   size_t attached = 0;
   const long pair_count = static_cast<long>(m);
-#pragma omp parallel for schedule(static) reduction(+ : attached) \
-    if (n > static_cast<size_t>(parallel_threshold))
+#pragma omp parallel for schedule(static) reduction(+ : attached) if (parallel)
   for (long pair = 0; pair < pair_count; ++pair) {
     const size_t c = static_cast<size_t>(pair), f = source[c];
     const uint32_t i = found[f].a, j = found[f].b;
