@@ -929,8 +929,12 @@ void System::advance() {
     wall.displacement += wall.velocity * dt;
   }
   cell.advance(dt);
+  // One expression for the loop and the prediction below, so that both give the same bits.
+  auto kicked = [dt](const Vec3& v, const Vec3& f, double inv_mass) -> Vec3 {
+    return v + f * (inv_mass * dt);
+  };
   auto next_velocity = [&](uint32_t i) -> Vec3 {
-    return p.kind[i] == Kind::grain ? Vec3(p.v[i] + p.force[i] * (p.inv_mass[i] * dt)) : p.v[i];
+    return p.kind[i] == Kind::grain ? kicked(p.v[i], p.force[i], p.inv_mass[i]) : p.v[i];
   };
   // The rebuild check rides on the integration loop (one pass over the particles, not two):
   // its affine motion needs the reference pebbles' positions at the end of this step, which
@@ -962,7 +966,7 @@ void System::advance() {
         __builtin_prefetch(w[i + 16].data(), 1);
       }
       if (kind[i] == Kind::grain) {
-        v[i] = v[i] + force[i] * (inv_mass[i] * dt);
+        v[i] = kicked(v[i], force[i], inv_mass[i]);
         w[i] += torque[i] * (inv_inertia[i] * dt);
       }
       x[i] += v[i] * dt;
