@@ -551,7 +551,7 @@ struct AffineMotion {
   Vec3 origin, translation;
 };
 
-// position(i): particle i's position now (or at the end of the step being taken).
+// position(i): particle i's position at the end of the step being taken.
 template <class Position>
 AffineMotion affine_motion_since_rebuild(const System& s, Position position) {
   const Mat3 h0 = cell_matrix(s.reference_cell);
@@ -617,19 +617,6 @@ struct RebuildBound {
 };
 
 }  // namespace
-
-bool System::needs_rebuild() const {
-  const Particles& p = particles;
-  const RebuildBound bound(*this, largest_radius, [&](uint32_t i) { return p.x[i]; });
-  TopTwo largest;
-#pragma omp parallel reduction(top_two : largest) if (run_parallel())
-  {
-    const ThreadShare share = share_of(thread_number(), team_size());
-    for (uint32_t i = share.particle_begin; i < share.particle_end; ++i)
-      largest.add(bound.squared_leftover(p.x[i], reference_positions[i]));
-  }
-  return bound.exceeded(largest, numerics.skin);
-}
 
 // Heat and boundary work of a range of pairs, added pair by pair in pair order (J). One cache
 // line each: two threads adding into neighbouring sums of one line made N4000 run no faster

@@ -1,5 +1,6 @@
 // When the neighbour list is rebuilt: the bound on the two largest non-affine displacements
-// (System::needs_rebuild) against its theory, and its safety: no touching pair is ever missing.
+// (checked in System::advance) against its theory, and its safety: no touching pair is ever
+// missing.
 #include <gtest/gtest.h>
 
 #include <algorithm>

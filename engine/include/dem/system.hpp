@@ -82,7 +82,6 @@ class System {
   // masses and the per-pair constants follow.
   void set_mass_scale(double lambda);
 
-  bool needs_rebuild() const;
   void rebuild();
 
  private:
