@@ -3,3 +3,7 @@ target_link_libraries(dem-bench PRIVATE dem_pipeline CLI11::CLI11)
 # Time-step sweep with the stability guard (make stress).
 add_executable(dem-stress-dt stress_dt_sweep.cpp)
 target_link_libraries(dem-stress-dt PRIVATE dem_pipeline CLI11::CLI11)
+# What the host gives two threads (vector throughput, cache-line round trip), for make bench.
+add_executable(dem-host-check host_check.cpp)
+find_package(Threads REQUIRED)
+target_link_libraries(dem-host-check PRIVATE CLI11::CLI11 Threads::Threads)

@@ -7,8 +7,11 @@ rebuilds against time) on the larger packing with 1 thread.
 Writes bench/results.json and replaces the table between the markers in README.md.
 Timings need a quiet machine: the suite prints the load average it started with. The throughput
 runs are interleaved (round r runs every packing and thread count once), so that a host whose
-speed drifts during the suite slows all of them alike, and the suite measures how far the host
-gave two full cores (two processes of a pure arithmetic loop against one).
+speed drifts during the suite slows all of them alike, and each round starts with dem-host-check,
+which measures what the host gives two threads right then: the work two threads of independent
+vector multiply-adds get done against one (2.0: two full cores; about 1.0: the two vCPUs are the
+hardware threads of one core, as a virtual machine's may be for minutes) and the cache-line round
+trip between them. A speed-up is only worth what the host check of its rounds says.
 """
 import argparse
 import json
@@ -35,10 +38,23 @@ def run_bench(binary, packing, steps, threads, repeats, features="full", energy=
     return json.loads(out)
 
 
-def interleaved(binary, packings, steps, rounds):
-    """One dem-bench repeat per (packing, threads) per round; figures over the rounds."""
+def host_check(binary):
+    out = subprocess.run([binary], check=True, capture_output=True, text=True).stdout
+    return json.loads(out)
+
+
+def median(values):
+    v = sorted(values)
+    return v[len(v) // 2] if len(v) % 2 else 0.5 * (v[len(v) // 2 - 1] + v[len(v) // 2])
+
+
+def interleaved(binary, checker, packings, steps, rounds):
+    """One dem-bench repeat per (packing, threads) per round, each round after a host check;
+    figures over the rounds, and the host checks."""
     runs = {}
+    hosts = []
     for _ in range(rounds):
+        hosts.append(host_check(checker))
         for packing in packings:
             for threads in (1, 2):
                 runs.setdefault((packing, threads), []).append(
@@ -49,36 +65,14 @@ def interleaved(binary, packings, steps, rounds):
         r["repeats"] = len(rs)
         for key in ("ns_per_contact_step", "ns_per_particle_step", "wall_s"):
             values = sorted(x[key] for x in rs)
-            r[key] = values[len(values) // 2] if len(values) % 2 else 0.5 * (
-                values[len(values) // 2 - 1] + values[len(values) // 2])
+            r[key] = median(values)
+            r[key + "_per_round"] = [x[key] for x in rs]
             if key != "wall_s":
                 r[key + "_min"], r[key + "_max"] = values[0], values[-1]
         for key in ("contacts", "pairs", "rebuilds"):
             r[key] = sum(x[key] for x in rs) / len(rs)
         out.append(r)
-    return out
-
-
-def arithmetic_loop(_):
-    x = 1.0
-    for _ in range(5_000_000):
-        x = x * 0.999999 + 1e-7
-    return x
-
-
-def two_core_ratio():
-    """Time of one pure-arithmetic process over that of two side by side (2.0: two full cores)."""
-    import multiprocessing as mp
-    import time
-
-    def timed(n):
-        start = time.perf_counter()
-        with mp.Pool(n) as pool:
-            pool.map(arithmetic_loop, range(n))
-        return time.perf_counter() - start
-    one = min(timed(1) for _ in range(2))
-    two = min(timed(2) for _ in range(2))
-    return 2.0 * one / two
+    return out, hosts
 
 
 def fmt(r, key):
@@ -94,9 +88,13 @@ def table(results):
         if r["threads"] == 1:
             one[name] = r
         base = one.get(name, r)
-        speedup = "%.2f× (fastest %.2f×)" % (
+        # Per round: the two thread counts ran within seconds of each other, under the host
+        # state of that round's check.
+        rounds = [a / b for a, b in zip(base["ns_per_contact_step_per_round"],
+                                        r["ns_per_contact_step_per_round"])]
+        speedup = "%.2f× (rounds: %s)" % (
             base["ns_per_contact_step"] / r["ns_per_contact_step"],
-            base["ns_per_contact_step_min"] / r["ns_per_contact_step_min"])
+            " ".join("%.2f" % x for x in rounds))
         rows.append("| %s | %d | %s | %s | %s | %.0f |" % (
             name, r["threads"], fmt(r, "ns_per_particle_step"), fmt(r, "ns_per_contact_step"),
             speedup, r["contacts"]))
@@ -113,11 +111,16 @@ def table(results):
         rows.append("| %.2f | %.0f | %d | %s |" % (skin, r["pairs"], r["rebuilds"],
                                                   fmt(r, "ns_per_contact_step")))
     meta = results["machine"]
+    ratios = [h["two_thread_throughput_ratio"] for h in results["host_checks"]]
+    trips = [h["cache_line_round_trip_ns"] for h in results["host_checks"]]
     rows += ["", "Median of %d interleaved rounds (throughput) or %d repeats (features, skins) "
-             "of %d steps (min–max), %s, load average %.2f at the start, %s. Host check: two "
-             "arithmetic processes ran %.2f× as fast as one (2.00: two full cores)." % (
-                 results["rounds"], results["repeats"], results["steps"], meta["cpu"], meta["load_average"],
-                 meta["date"], meta["two_core_ratio"])]
+             "of %d steps (min–max), %s, load average %.2f at the start, %s. Host check before "
+             "each round (`dem-host-check`): two threads of independent vector multiply-adds did "
+             "%s× the work of one (2.00: two full cores; about 1.0: one core's two hardware "
+             "threads), cache-line round trip %s ns." % (
+                 results["rounds"], results["repeats"], results["steps"], meta["cpu"],
+                 meta["load_average"], meta["date"],
+                 " ".join("%.2f" % x for x in ratios), " ".join("%.0f" % x for x in trips))]
     return "\n".join(rows)
 
 
@@ -143,6 +146,7 @@ def write_atomically(path, text):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bin", required=True, help="dem-bench executable")
+    ap.add_argument("--host-check", help="dem-host-check executable (default: beside --bin)")
     ap.add_argument("--shared", required=True, help="the shared folder (holds bench/*.csv)")
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--repeats", type=int, default=3)
@@ -162,7 +166,9 @@ def main():
                "machine": {"cpu": cpu_name(), "load_average": load,
                            "date": subprocess.run(["date", "-u", "+%Y-%m-%d"],
                                                   capture_output=True, text=True).stdout.strip()}}
-    results["throughput"] = interleaved(args.bin, packings, args.steps, args.rounds)
+    checker = args.host_check or os.path.join(os.path.dirname(args.bin), "dem-host-check")
+    results["throughput"], results["host_checks"] = interleaved(
+        args.bin, checker, packings, args.steps, args.rounds)
     for features, energy in (("full", "on"), ("full", "off"), ("no-rolling", "on"),
                              ("no-dashpots", "on"), ("plain", "on")):
         results["features"].append(
@@ -170,7 +176,6 @@ def main():
     for skin in SKINS:
         results["skins"].append(
             run_bench(args.bin, packings[1], args.steps, 1, args.repeats, skin=skin))
-    results["machine"]["two_core_ratio"] = two_core_ratio()
     write_atomically(args.out, json.dumps(results, indent=2) + "\n")
     text = table(results)
     print(text)
