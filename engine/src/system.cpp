@@ -33,6 +33,30 @@ bool finite(const Vec3& v) {
 // Below this many items a parallel loop costs more in thread wake-ups than it saves.
 constexpr long parallel_threshold = 2048;
 
+int thread_number() {
+#ifdef _OPENMP
+  return omp_get_thread_num();
+#else
+  return 0;
+#endif
+}
+
+int team_size() {
+#ifdef _OPENMP
+  return omp_get_num_threads();
+#else
+  return 1;
+#endif
+}
+
+int largest_team() {
+#ifdef _OPENMP
+  return omp_get_max_threads();
+#else
+  return 1;
+#endif
+}
+
 ContactKey key_of(const Particles& p, uint32_t i, uint32_t j, const Image& k) {
   return {p.id[i], p.id[j], k - p.wraps[j] + p.wraps[i]};
 }
@@ -252,14 +276,27 @@ void System::sort_particles_spatially() {
 }
 
 void System::collect_live_contacts(std::vector<StoredContact>& out) const {
-  size_t live = 0;
-  for (size_t c = 0; c < pairs.size(); ++c) live += pairs.active(c);
-  out.clear();
-  out.reserve(live);
-  for (size_t c = 0; c < pairs.size(); ++c)
-    if (pairs.active(c))
-      out.push_back(
-          {key_of(particles, pairs.p1[c], pairs.p2[c], pairs.image[c]), pairs.history(c)});
+  // In pair order, each thread a run of the pairs: counted, then written at its offset.
+  const size_t m = pairs.size();
+  std::vector<size_t> live_before(largest_team() + 1, 0);
+#pragma omp parallel if (m > static_cast <size_t>(parallel_threshold))
+  {
+    const size_t t = thread_number(), threads = team_size();
+    const size_t begin = m * t / threads, end = m * (t + 1) / threads;
+    size_t live = 0;
+    for (size_t c = begin; c < end; ++c) live += pairs.active(c);
+    live_before[t + 1] = live;
+#pragma omp barrier
+#pragma omp single
+    {
+      for (size_t k = 0; k < threads; ++k) live_before[k + 1] += live_before[k];
+      out.resize(live_before[threads]);
+    }
+    size_t at = live_before[t];
+    for (size_t c = begin; c < end; ++c)
+      if (pairs.active(c))
+        out[at++] = {key_of(particles, pairs.p1[c], pairs.p2[c], pairs.image[c]), pairs.history(c)};
+  }
 }
 
 std::vector<StoredContact> System::live_contacts() const {
@@ -293,16 +330,29 @@ struct HistoriesByParticle {
   HistoriesByParticle(const Particles& p, const std::vector<StoredContact>& histories) {
     offset.assign(p.size() + 1, 0);
     if (histories.empty()) return;
-    std::unordered_map<uint64_t, uint32_t> index_of;
-    index_of.reserve(p.size());
-    for (size_t i = 0; i < p.size(); ++i) index_of.emplace(p.id[i], static_cast<uint32_t>(i));
     std::vector<uint32_t> owner(histories.size(), UINT32_MAX);
-    for (size_t h = 0; h < histories.size(); ++h) {
-      auto it = index_of.find(histories[h].key.id1);
-      if (it == index_of.end()) continue;  // an unknown particle: left unattached
-      owner[h] = it->second;
-      ++offset[owner[h] + 1];
+    uint64_t largest_id = 0;
+    for (uint64_t id : p.id) largest_id = std::max(largest_id, id);
+    if (largest_id < 4 * uint64_t(p.size()) + 1024) {
+      // Ids nearly dense, as every packing of this project's: a table, ten times faster than
+      // the hash map at a rebuild.
+      std::vector<uint32_t> index_of(largest_id + 1, UINT32_MAX);
+      for (size_t i = 0; i < p.size(); ++i) index_of[p.id[i]] = static_cast<uint32_t>(i);
+      for (size_t h = 0; h < histories.size(); ++h) {
+        const uint64_t id = histories[h].key.id1;
+        owner[h] = id <= largest_id ? index_of[id] : UINT32_MAX;
+      }
+    } else {
+      std::unordered_map<uint64_t, uint32_t> index_of;
+      index_of.reserve(p.size());
+      for (size_t i = 0; i < p.size(); ++i) index_of.emplace(p.id[i], static_cast<uint32_t>(i));
+      for (size_t h = 0; h < histories.size(); ++h) {
+        auto it = index_of.find(histories[h].key.id1);
+        if (it != index_of.end()) owner[h] = it->second;
+      }
     }
+    for (size_t h = 0; h < histories.size(); ++h)  // an unknown particle: left unattached
+      if (owner[h] != UINT32_MAX) ++offset[owner[h] + 1];
     for (size_t i = 0; i < p.size(); ++i) offset[i + 1] += offset[i];
     entry.resize(offset[p.size()]);
     std::vector<uint32_t> fill(offset.begin(), offset.end() - 1);
@@ -369,16 +419,18 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
     pl.pair_begin[b] = start[2 * b];
     pl.crossing_group_begin[b] = start[2 * (blocks + b)];
   }
+  // Every column is written whole by the parallel fill below, so none is cleared here (a
+  // serial pass over them also left their lines in one core's cache).
   pl.p1.resize(m);
   pl.p2.resize(m);
-  pl.image.assign_zero(m);
+  pl.image.resize(m);
   pl.constants.resize(m);
-  pl.shear_force.assign_zero(m);
-  pl.rolling_moment.assign_zero(m);
-  pl.normal.assign_zero(m);
-  pl.flags.assign(m, 0);
-  pl.force.assign_zero(m);
-  pl.normal_spring.assign(m, 0.0);
+  pl.shear_force.resize(m);
+  pl.rolling_moment.resize(m);
+  pl.normal.resize(m);
+  pl.flags.resize(m);
+  pl.force.resize(m);
+  pl.normal_spring.resize(m);
   // Where each candidate goes is fixed first, in search order; then the pairs are filled in
   // parallel, each thread writing a run of the list (finding a pair's history among its
   // particle's is most of a rebuild's serial time).
@@ -399,17 +451,21 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
     pl.image.set(c, found[f].image);
     pl.constants.set(c, p.radius[i], p.radius[j],
                      pair_constants(p.radius[i], p.inv_mass[i], p.radius[j], p.inv_mass[j]));
+    pl.force.set(c, Vec3::Zero());
+    pl.normal_spring[c] = 0.0;
+    const ContactHistory* found_history = nullptr;
     if (attach) {
       const ContactKey key = key_of(p, i, j, found[f].image);
       for (uint32_t e = by_particle.offset[i]; e < by_particle.offset[i + 1]; ++e) {
         const StoredContact& stored = (*histories)[by_particle.entry[e]];
         if (stored.key == key) {
-          pl.set_history(c, stored.history);
+          found_history = &stored.history;
           ++attached;
           break;
         }
       }
     }
+    pl.set_history(c, found_history ? *found_history : ContactHistory{});
   }
   if (strict && histories && attached != histories->size())
     fail(std::to_string(histories->size() - attached) +
@@ -507,30 +563,6 @@ bool System::run_parallel() const {
 }
 
 namespace {
-
-int thread_number() {
-#ifdef _OPENMP
-  return omp_get_thread_num();
-#else
-  return 0;
-#endif
-}
-
-int team_size() {
-#ifdef _OPENMP
-  return omp_get_num_threads();
-#else
-  return 1;
-#endif
-}
-
-int largest_team() {
-#ifdef _OPENMP
-  return omp_get_max_threads();
-#else
-  return 1;
-#endif
-}
 
 // Upper-triangular cell matrix H (image k sits at H k); an axis closed by walls has no images
 // and takes a unit column.

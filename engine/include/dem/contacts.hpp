@@ -50,10 +50,10 @@ struct Columns3 {
     y[c] = v.y();
     z[c] = v.z();
   }
-  void assign_zero(size_t n) {
-    x.assign(n, Scalar{0});
-    y.assign(n, Scalar{0});
-    z.assign(n, Scalar{0});
+  void resize(size_t n) {
+    x.resize(n);
+    y.resize(n);
+    z.resize(n);
   }
   size_t size() const { return x.size(); }
 };
