@@ -112,15 +112,17 @@ def table(results):
                                                   fmt(r, "ns_per_contact_step")))
     meta = results["machine"]
     ratios = [h["two_thread_throughput_ratio"] for h in results["host_checks"]]
+    bandwidths = [h["two_thread_bandwidth_ratio"] for h in results["host_checks"]]
     trips = [h["cache_line_round_trip_ns"] for h in results["host_checks"]]
     rows += ["", "Median of %d interleaved rounds (throughput) or %d repeats (features, skins) "
              "of %d steps (min–max), %s, load average %.2f at the start, %s. Host check before "
              "each round (`dem-host-check`): two threads of independent vector multiply-adds did "
              "%s× the work of one (2.00: two full cores; about 1.0: one core's two hardware "
-             "threads), cache-line round trip %s ns." % (
+             "threads); two threads streaming 6 MiB each had %s× the bandwidth of one; "
+             "cache-line round trip %s ns." % (
                  results["rounds"], results["repeats"], results["steps"], meta["cpu"],
-                 meta["load_average"], meta["date"],
-                 " ".join("%.2f" % x for x in ratios), " ".join("%.0f" % x for x in trips))]
+                 meta["load_average"], meta["date"], " ".join("%.2f" % x for x in ratios),
+                 " ".join("%.2f" % x for x in bandwidths), " ".join("%.0f" % x for x in trips))]
     return "\n".join(rows)
 
 
