@@ -978,11 +978,14 @@ void System::advance() {
     const Kind* const kind = p.kind.data();
     for (uint32_t i = share.particle_begin; i < share.particle_end; ++i) {
       // A border particle's lines are also in the other core's cache: asking for them to be
-      // written well ahead overlaps the wait for the other copy to be dropped.
-      if (i + 16 < share.particle_end) {
-        __builtin_prefetch(x[i + 16].data(), 1);
-        __builtin_prefetch(v[i + 16].data(), 1);
-        __builtin_prefetch(w[i + 16].data(), 1);
+      // written well ahead overlaps the wait for the other copy to be dropped. 64 particles
+      // are about 0.3 us ahead, near this host's cache-line trip between its two cores (16
+      // ahead left the integration on two threads at 1.3 times one thread's time, 64 at 1.1).
+      constexpr uint32_t ahead = 64;
+      if (i + ahead < share.particle_end) {
+        __builtin_prefetch(x[i + ahead].data(), 1);
+        __builtin_prefetch(v[i + ahead].data(), 1);
+        __builtin_prefetch(w[i + ahead].data(), 1);
       }
       if (kind[i] == Kind::grain) {
         v[i] = kicked(v[i], force[i], inv_mass[i]);
