@@ -279,7 +279,8 @@ void System::collect_live_contacts(std::vector<StoredContact>& out) const {
   // In pair order, each thread a run of the pairs: counted, then written at its offset.
   const size_t m = pairs.size();
   std::vector<size_t> live_before(largest_team() + 1, 0);
-#pragma omp parallel if (m > static_cast <size_t>(parallel_threshold))
+  const bool parallel = m > static_cast<size_t>(parallel_threshold);
+#pragma omp parallel if (parallel)
   {
     const size_t t = thread_number(), threads = team_size();
     const size_t begin = m * t / threads, end = m * (t + 1) / threads;
@@ -334,8 +335,8 @@ struct HistoriesByParticle {
     uint64_t largest_id = 0;
     for (uint64_t id : p.id) largest_id = std::max(largest_id, id);
     if (largest_id < 4 * uint64_t(p.size()) + 1024) {
-      // Ids nearly dense, as every packing of this project's: a table, ten times faster than
-      // the hash map at a rebuild.
+      // Ids nearly dense, as in every packing this project writes: a table, whose look-up is
+      // one load where the hash map's was a chain of dependent ones.
       std::vector<uint32_t> index_of(largest_id + 1, UINT32_MAX);
       for (size_t i = 0; i < p.size(); ++i) index_of[p.id[i]] = static_cast<uint32_t>(i);
       for (size_t h = 0; h < histories.size(); ++h) {
