@@ -871,32 +871,30 @@ void System::compute_forces_with(const Law& law) {
     const PaddedSum* const inner_t = inner_torque.data();
     Vec3* const force = p.force.data();
     Vec3* const torque = p.torque.data();
-    auto sum_onto = [&](uint32_t i) {
+    // Particle i's inner sum plus its shares in slot order. With only_own it gives up (false)
+    // at the first share that another thread may still be writing, before reading it: one
+    // pass over the slots where a test first and the sum after took two.
+    auto sum_onto = [&](uint32_t i, bool only_own) -> bool {
       const uint32_t end = offset[i + 1];
       const double* fi = inner_f[i].v;
       const double* ti = inner_t[i].v;
       Vec3 f(fi[0], fi[1], fi[2]), t(ti[0], ti[1], ti[2]);
       for (uint32_t s = offset[i]; s < end; ++s) {
-        const PairList::Share& share_of_pair = shares[slot[s]];
-        f += share_of_pair.force;
-        t += share_of_pair.torque;
+        const uint32_t k = slot[s];
+        if (only_own && (k < own_begin || k >= own_end)) return false;
+        f += shares[k].force;
+        t += shares[k].torque;
       }
       force[i] = f;
       torque[i] = t;
+      return true;
     };
     std::vector<uint32_t>& shared = border_particles[thread_number()].index;
     shared.clear();
-    for (uint32_t i = share.particle_begin; i < share.particle_end; ++i) {
-      bool own = true;
-      for (uint32_t s = offset[i]; s < offset[i + 1] && own; ++s)
-        own = slot[s] >= own_begin && slot[s] < own_end;
-      if (own)
-        sum_onto(i);
-      else
-        shared.push_back(i);
-    }
+    for (uint32_t i = share.particle_begin; i < share.particle_end; ++i)
+      if (!sum_onto(i, true)) shared.push_back(i);
 #pragma omp barrier
-    for (uint32_t i : shared) sum_onto(i);
+    for (uint32_t i : shared) sum_onto(i, false);
   }
   if constexpr (Track) {
     PairEnergySum total;
