@@ -8,8 +8,13 @@
 // over arrays larger than a core's own caches does the same for the memory system (shared
 // caches and memory, and whoever else the host runs on them), and the cache-line round trip
 // between the two threads tells how far apart they are (tens of ns inside one core complex,
-// hundreds across complexes). Prints JSON on stdout.
+// hundreds across complexes). Last, one thread pinned to each of the first two CPUs in turn
+// tells whether one of them is slower than the other (a busy neighbour on its core), which
+// holds a two-thread run back to the slower one. Prints JSON on stdout.
 #include <CLI/CLI.hpp>
+
+#include <pthread.h>
+#include <sched.h>
 
 #include <atomic>
 #include <chrono>
@@ -82,6 +87,35 @@ double round_trip_ns(long exchanges) {
   return ns / double(exchanges);
 }
 
+// The first two CPUs this process may run on, or fewer.
+std::vector<int> first_two_cpus() {
+  std::vector<int> cpus;
+  cpu_set_t allowed;
+  CPU_ZERO(&allowed);
+  if (sched_getaffinity(0, sizeof allowed, &allowed) != 0) return cpus;
+  for (int c = 0; c < CPU_SETSIZE && cpus.size() < 2; ++c)
+    if (CPU_ISSET(c, &allowed)) cpus.push_back(c);
+  return cpus;
+}
+
+// Seconds of work() on one thread pinned to cpu, or a negative value if it cannot be pinned.
+template <class Work>
+double timed_on_cpu(int cpu, Work work) {
+  double seconds = -1.0;
+  std::thread pinned([&] {
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(cpu, &one);
+    if (pthread_setaffinity_np(pthread_self(), sizeof one, &one) != 0) return;
+    work();  // warms the caches of that CPU
+    const auto start = Clock::now();
+    work();
+    seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  });
+  pinned.join();
+  return seconds;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -122,10 +156,27 @@ int main(int argc, char** argv) {
     two_memory = std::min(two_memory, timed_together(2, triads));
     trip = std::min(trip, round_trip_ns(exchanges));
   }
+  // The same mix of arithmetic and streaming on each CPU alone: the slower one's speed
+  // relative to the faster's (1.0: even).
+  double relative_speed = -1.0;
+  const std::vector<int> cpus = first_two_cpus();
+  if (cpus.size() == 2) {
+    auto mix = [&] { return chains(0) + triads(0); };
+    double best[2] = {1e300, 1e300};
+    for (int r = 0; r < repeats; ++r)
+      for (int k = 0; k < 2; ++k) {
+        const double t = timed_on_cpu(cpus[k], mix);
+        if (t > 0.0) best[k] = std::min(best[k], t);
+      }
+    if (best[0] < 1e300 && best[1] < 1e300)
+      relative_speed = std::min(best[0], best[1]) / std::max(best[0], best[1]);
+  }
   const double bytes = 3.0 * double(length) * sizeof(double) * passes;
   std::printf(
       "{\"two_thread_throughput_ratio\": %.3f, \"two_thread_bandwidth_ratio\": %.3f, "
-      "\"one_thread_bandwidth_gb_s\": %.1f, \"cache_line_round_trip_ns\": %.1f}\n",
-      2.0 * one / two, 2.0 * one_memory / two_memory, bytes / one_memory / 1e9, trip);
+      "\"one_thread_bandwidth_gb_s\": %.1f, \"cache_line_round_trip_ns\": %.1f, "
+      "\"slower_cpu_relative_speed\": %.3f}\n",
+      2.0 * one / two, 2.0 * one_memory / two_memory, bytes / one_memory / 1e9, trip,
+      relative_speed);
   return 0;
 }

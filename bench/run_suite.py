@@ -10,8 +10,8 @@ runs are interleaved (round r runs every packing and thread count once), so that
 speed drifts during the suite slows all of them alike, and each round starts with dem-host-check,
 which measures what the host gives two threads right then: the work two threads of independent
 vector multiply-adds get done against one (2.0: two full cores; about 1.0: the two vCPUs are the
-hardware threads of one core, as a virtual machine's may be for minutes) and the cache-line round
-trip between them. A speed-up is only worth what the host check of its rounds says.
+hardware threads of one core, as a virtual machine's may be for minutes), the same for streaming,
+the cache-line round trip between them, and how much slower one CPU is than the other alone. A speed-up is only worth what the host check of its rounds says.
 """
 import argparse
 import json
@@ -114,15 +114,18 @@ def table(results):
     ratios = [h["two_thread_throughput_ratio"] for h in results["host_checks"]]
     bandwidths = [h["two_thread_bandwidth_ratio"] for h in results["host_checks"]]
     trips = [h["cache_line_round_trip_ns"] for h in results["host_checks"]]
+    evenness = [h["slower_cpu_relative_speed"] for h in results["host_checks"]]
     rows += ["", "Median of %d interleaved rounds (throughput) or %d repeats (features, skins) "
              "of %d steps (min–max), %s, load average %.2f at the start, %s. Host check before "
              "each round (`dem-host-check`): two threads of independent vector multiply-adds did "
              "%s× the work of one (2.00: two full cores; about 1.0: one core's two hardware "
              "threads); two threads streaming 6 MiB each had %s× the bandwidth of one; "
-             "cache-line round trip %s ns." % (
+             "cache-line round trip %s ns; one thread on the slower CPU ran at %s of its speed "
+             "on the faster (1.00: even)." % (
                  results["rounds"], results["repeats"], results["steps"], meta["cpu"],
                  meta["load_average"], meta["date"], " ".join("%.2f" % x for x in ratios),
-                 " ".join("%.2f" % x for x in bandwidths), " ".join("%.0f" % x for x in trips))]
+                 " ".join("%.2f" % x for x in bandwidths), " ".join("%.0f" % x for x in trips),
+                 " ".join("%.2f" % x for x in evenness))]
     return "\n".join(rows)
 
 
