@@ -144,14 +144,14 @@ int main(int argc, char** argv) {
     for (int k = 0; k < 3; ++k) arrays[3 * t + k].assign(length, 1.0);
     return 0.0;
   });
-  auto chains = [&](int t) { return multiply_add_chains(iterations, 1.0 + t); };
+  auto arithmetic = [&](int t) { return multiply_add_chains(iterations, 1.0 + t); };
   auto triads = [&](int t) {
     return triad_passes(arrays[3 * t], arrays[3 * t + 1], arrays[3 * t + 2], passes);
   };
   double one = 1e300, two = 1e300, one_memory = 1e300, two_memory = 1e300, trip = 1e300;
   for (int r = 0; r < repeats; ++r) {
-    one = std::min(one, timed_together(1, chains));
-    two = std::min(two, timed_together(2, chains));
+    one = std::min(one, timed_together(1, arithmetic));
+    two = std::min(two, timed_together(2, arithmetic));
     one_memory = std::min(one_memory, timed_together(1, triads));
     two_memory = std::min(two_memory, timed_together(2, triads));
     trip = std::min(trip, round_trip_ns(exchanges));
@@ -161,7 +161,7 @@ int main(int argc, char** argv) {
   double relative_speed = -1.0;
   const std::vector<int> cpus = first_two_cpus();
   if (cpus.size() == 2) {
-    auto mix = [&] { return chains(0) + triads(0); };
+    auto mix = [&] { return arithmetic(0) + triads(0); };
     double best[2] = {1e300, 1e300};
     for (int r = 0; r < repeats; ++r)
       for (int k = 0; k < 2; ++k) {
