@@ -19,6 +19,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -148,18 +149,19 @@ int main(int argc, char** argv) {
   auto triads = [&](int t) {
     return triad_passes(arrays[3 * t], arrays[3 * t + 1], arrays[3 * t + 2], passes);
   };
+  // With one CPU the two threads of the ping-pong would take turns at the scheduler's pace.
+  const std::vector<int> cpus = first_two_cpus();
   double one = 1e300, two = 1e300, one_memory = 1e300, two_memory = 1e300, trip = 1e300;
   for (int r = 0; r < repeats; ++r) {
     one = std::min(one, timed_together(1, arithmetic));
     two = std::min(two, timed_together(2, arithmetic));
     one_memory = std::min(one_memory, timed_together(1, triads));
     two_memory = std::min(two_memory, timed_together(2, triads));
-    trip = std::min(trip, round_trip_ns(exchanges));
+    if (cpus.size() == 2) trip = std::min(trip, round_trip_ns(exchanges));
   }
   // The same mix of arithmetic and streaming on each CPU alone: the slower one's speed
-  // relative to the faster's (1.0: even).
-  double relative_speed = -1.0;
-  const std::vector<int> cpus = first_two_cpus();
+  // relative to the faster's (1.0: even); null where two CPUs cannot be pinned.
+  std::string relative_speed = "null";
   if (cpus.size() == 2) {
     auto mix = [&] { return arithmetic(0) + triads(0); };
     double best[2] = {1e300, 1e300};
@@ -169,14 +171,14 @@ int main(int argc, char** argv) {
         if (t > 0.0) best[k] = std::min(best[k], t);
       }
     if (best[0] < 1e300 && best[1] < 1e300)
-      relative_speed = std::min(best[0], best[1]) / std::max(best[0], best[1]);
+      relative_speed = std::to_string(std::min(best[0], best[1]) / std::max(best[0], best[1]));
   }
   const double bytes = 3.0 * double(length) * sizeof(double) * passes;
   std::printf(
       "{\"two_thread_throughput_ratio\": %.3f, \"two_thread_bandwidth_ratio\": %.3f, "
-      "\"one_thread_bandwidth_gb_s\": %.1f, \"cache_line_round_trip_ns\": %.1f, "
-      "\"slower_cpu_relative_speed\": %.3f}\n",
-      2.0 * one / two, 2.0 * one_memory / two_memory, bytes / one_memory / 1e9, trip,
-      relative_speed);
+      "\"one_thread_bandwidth_gb_s\": %.1f, \"cache_line_round_trip_ns\": %s, "
+      "\"slower_cpu_relative_speed\": %s}\n",
+      2.0 * one / two, 2.0 * one_memory / two_memory, bytes / one_memory / 1e9,
+      cpus.size() == 2 ? std::to_string(trip).c_str() : "null", relative_speed.c_str());
   return 0;
 }

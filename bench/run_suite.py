@@ -11,7 +11,8 @@ speed drifts during the suite slows all of them alike, and each round starts wit
 which measures what the host gives two threads right then: the work two threads of independent
 vector multiply-adds get done against one (2.0: two full cores; about 1.0: the two vCPUs are the
 hardware threads of one core, as a virtual machine's may be for minutes), the same for streaming,
-the cache-line round trip between them, and how much slower one CPU is than the other alone. A speed-up is only worth what the host check of its rounds says.
+the cache-line round trip between them, and how much slower one CPU is than the other alone.
+A speed-up is only worth what the host check of its rounds says.
 """
 import argparse
 import json
@@ -124,8 +125,8 @@ def table(results):
              "on the faster (1.00: even)." % (
                  results["rounds"], results["repeats"], results["steps"], meta["cpu"],
                  meta["load_average"], meta["date"], " ".join("%.2f" % x for x in ratios),
-                 " ".join("%.2f" % x for x in bandwidths), " ".join("%.0f" % x for x in trips),
-                 " ".join("%.2f" % x for x in evenness))]
+                 " ".join("%.2f" % x for x in bandwidths), " ".join("n/a" if x is None else "%.0f" % x for x in trips),
+                 " ".join("n/a" if x is None else "%.2f" % x for x in evenness))]
     return "\n".join(rows)
 
 
