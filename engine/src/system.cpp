@@ -1,6 +1,7 @@
 #include "dem/system.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -365,6 +366,7 @@ struct HistoriesByParticle {
 }  // namespace
 
 void System::build_pairs(const std::vector<StoredContact>* histories, bool strict) {
+  ++list_version;
   const bool attach = histories && !histories->empty();
   static const std::vector<StoredContact> none;
   const HistoriesByParticle by_particle(particles, attach ? *histories : none);
@@ -501,62 +503,96 @@ constexpr uint32_t crossing_chunk = 512;
 
 }  // namespace
 
-// What one thread of a team owns: a run of blocks, their inner pairs and their particles, which
-// it also integrates, so that a particle's data stays in one core's cache. Who owns what never
-// changes a bit: every sum has its order fixed by the pair list alone.
-struct ThreadShare {
-  uint32_t block_begin = 0, block_end = 0;
-  uint32_t particle_begin = 0, particle_end = 0;
-  // The crossing chunks whose first pair has its particle 1 in one of the thread's blocks.
-  uint32_t chunk_begin = 0, chunk_end = 0;
-};
+StepWork System::step_work() const {
+  const PairList& pl = pairs;
+  const uint32_t blocks = static_cast<uint32_t>(pl.blocks());
+  const uint32_t m = static_cast<uint32_t>(pl.size());
+  const uint32_t first = static_cast<uint32_t>(pl.crossing_begin());
+  const uint32_t chunks = (m - first + crossing_chunk - 1) / crossing_chunk;
+  StepWork work;
+  work.inner.resize(blocks);
+  work.group.resize(blocks);
+  for (uint32_t b = 0; b < blocks; ++b) {
+    work.inner[b] = pl.pair_begin[b + 1] - pl.pair_begin[b];
+    work.group[b] = pl.crossing_group_begin[b + 1] - pl.crossing_group_begin[b];
+  }
+  work.chunk.resize(chunks);
+  for (uint32_t c = 0; c < chunks; ++c)
+    work.chunk[c] = std::min(m, first + (c + 1) * crossing_chunk) - (first + c * crossing_chunk);
+  // A chunk across two blocks' groups goes with the block of its middle pair, so with the
+  // thread that has more of its pairs (by its first pair, one thread got 23 % more crossing
+  // pairs than the other on N20000).
+  work.first_chunk_from.resize(blocks + 1);
+  for (uint32_t b = 0; b <= blocks; ++b) {
+    if (b == blocks) {
+      work.first_chunk_from[b] = chunks;
+      continue;
+    }
+    const uint32_t pair = pl.crossing_group_begin[b] - first;  // from the first crossing
+    // The smallest c with c * chunk + chunk / 2 >= pair.
+    work.first_chunk_from[b] =
+        pair <= crossing_chunk / 2
+            ? 0
+            : std::min(chunks, (pair - crossing_chunk / 2 + crossing_chunk - 1) / crossing_chunk);
+  }
+  return work;
+}
+
+void System::plan_thread_shares(int threads) {
+  if (thread_speeds.threads() != threads) {
+    thread_speeds.reset(threads);
+    thread_plan.clear();
+  }
+  const bool fixed = fixed_thread_speeds.size() == static_cast<size_t>(threads);
+  const bool same_team = thread_plan.size() == static_cast<size_t>(threads);
+  if (same_team && planned_list_version == list_version && !speeds_changed && !fixed) return;
+  speeds_changed = false;
+  planned_list_version = list_version;
+  const PairList& pl = pairs;
+  if (pl.blocks() == 0) {  // no list yet
+    thread_plan.clear();
+    for (int t = 0; t < threads; ++t) thread_plan.push_back(share_of(t, threads));
+    thread_plan_pairs.assign(static_cast<size_t>(threads), 0.0);
+    return;
+  }
+  const StepWork work = step_work();
+  const std::vector<double>& speed = fixed ? fixed_thread_speeds : thread_speeds.speeds();
+  // Until the threads are measured the chunks follow the blocks, as they would on even cores.
+  const bool tune = fixed || thread_speeds.measured();
+  std::vector<ThreadShare> plan =
+      share_out(work, split_blocks(work, speed), pl.particle_begin, speed, tune);
+  if (same_team && !fixed) {
+    // A block that moves takes its pairs' and particles' data into the other core's cache:
+    // the blocks stay where they are unless the move is worth it.
+    std::vector<uint32_t> kept_blocks(static_cast<size_t>(threads) + 1);
+    for (int t = 0; t < threads; ++t)
+      kept_blocks[static_cast<size_t>(t)] = thread_plan[static_cast<size_t>(t)].block_begin;
+    kept_blocks.back() = static_cast<uint32_t>(pl.blocks());
+    std::vector<ThreadShare> kept = share_out(work, kept_blocks, pl.particle_begin, speed, tune);
+    if (expected_makespan(work, plan, speed) > 0.97 * expected_makespan(work, kept, speed))
+      plan.swap(kept);
+  }
+  thread_plan.swap(plan);
+  thread_plan_pairs.resize(static_cast<size_t>(threads));
+  for (int t = 0; t < threads; ++t)
+    thread_plan_pairs[static_cast<size_t>(t)] = pairs_of(work, thread_plan[static_cast<size_t>(t)]);
+}
 
 ThreadShare System::share_of(int thread, int threads) const {
+  if (thread_plan.size() == static_cast<size_t>(threads) && planned_list_version == list_version)
+    return thread_plan[static_cast<size_t>(thread)];
   const PairList& pl = pairs;
-  const uint32_t n = static_cast<uint32_t>(particles.size());
-  ThreadShare share;
-  const uint32_t blocks = static_cast<uint32_t>(pl.blocks());
-  if (blocks == 0) {  // no list yet: an even split of the particles
-    share.particle_begin = static_cast<uint32_t>(uint64_t(n) * thread / threads);
-    share.particle_end = static_cast<uint32_t>(uint64_t(n) * (thread + 1) / threads);
+  if (pl.blocks() == 0) {  // no list yet: an even split of the particles
+    const uint64_t n = particles.size();
+    ThreadShare share;
+    share.particle_begin = static_cast<uint32_t>(n * thread / threads);
+    share.particle_end = static_cast<uint32_t>(n * (thread + 1) / threads);
     return share;
   }
-  // Block b goes to the thread whose share of all pairs holds the block's middle pair,
-  // counting for each block its inner pairs and the crossing pairs it evaluates.
-  const uint64_t m = pl.size();
-  uint64_t before = 0;  // pairs of the blocks before b
-  share.block_begin = blocks;
-  for (uint32_t b = 0; b < blocks; ++b) {
-    const uint64_t own = (pl.pair_begin[b + 1] - pl.pair_begin[b]) +
-                         (pl.crossing_group_begin[b + 1] - pl.crossing_group_begin[b]);
-    const uint64_t middle = 2 * before + own;  // twice the middle
-    before += own;
-    const int t =
-        m == 0 ? static_cast<int>(uint64_t(b) * threads / blocks)
-               : static_cast<int>(std::min<uint64_t>(middle * threads / (2 * m + 1), threads - 1));
-    if (t == thread && share.block_begin == blocks) share.block_begin = b;
-    if (t <= thread) share.block_end = b + 1;
-  }
-  if (share.block_begin > share.block_end) share.block_begin = share.block_end;
-  share.particle_begin = pl.particle_begin[share.block_begin];
-  share.particle_end = pl.particle_begin[share.block_end];
-  // A chunk goes to the thread owning the block of its middle pair: a chunk across two
-  // threads' groups then goes to the one with more of its pairs (by its first pair, one
-  // thread got 23 % more crossing pairs than the other on N20000).
-  const uint32_t first = static_cast<uint32_t>(pl.crossing_begin());
-  const uint32_t chunks = static_cast<uint32_t>((m - first + crossing_chunk - 1) / crossing_chunk);
-  auto first_chunk_from = [&](uint32_t block) -> uint32_t {
-    if (block == blocks) return chunks;
-    const uint32_t pair = pl.crossing_group_begin[block] - first;  // from the first crossing
-    // The smallest c with c * chunk + chunk / 2 >= pair.
-    return pair <= crossing_chunk / 2
-               ? 0
-               : std::min(chunks,
-                          (pair - crossing_chunk / 2 + crossing_chunk - 1) / crossing_chunk);
-  };
-  share.chunk_begin = first_chunk_from(share.block_begin);
-  share.chunk_end = first_chunk_from(share.block_end);
-  return share;
+  const StepWork work = step_work();
+  const std::vector<double> even(static_cast<size_t>(threads), 1.0);
+  return share_out(work, split_blocks(work, even), pl.particle_begin, even,
+                   false)[static_cast<size_t>(thread)];
 }
 
 bool System::run_parallel() const {
@@ -839,9 +875,16 @@ void System::compute_forces_with(const Law& law) {
   std::vector<PairEnergySum> item_energy(blocks + chunks);
   if (border_particles.size() < static_cast<size_t>(largest_team()))
     border_particles.resize(largest_team());
-#pragma omp parallel if (run_parallel())
+  const bool parallel = run_parallel();
+  const int planned_team = parallel ? largest_team() : 1;
+  plan_thread_shares(planned_team);
+  // Whether the threads timed their work (in a team of the planned size).
+  bool timed = false;
+#pragma omp parallel if (parallel)
   {
-    const ThreadShare share = share_of(thread_number(), team_size());
+    const auto started = std::chrono::steady_clock::now();
+    const int thread = thread_number();
+    const ThreadShare share = share_of(thread, team_size());
     for (uint32_t b = share.block_begin; b < share.block_end; ++b) {
       // Inner pairs: straight onto the particles of the block, in pair order.
       for (uint32_t i = pl.particle_begin[b]; i < pl.particle_begin[b + 1]; ++i)
@@ -889,13 +932,20 @@ void System::compute_forces_with(const Law& law) {
       torque[i] = t;
       return true;
     };
-    std::vector<uint32_t>& shared = border_particles[thread_number()].index;
+    std::vector<uint32_t>& shared = border_particles[thread].index;
     shared.clear();
     for (uint32_t i = share.particle_begin; i < share.particle_end; ++i)
       if (!sum_onto(i, true)) shared.push_back(i);
+    if (team_size() == planned_team && planned_team > 1) {
+      // The work before the barrier is where a slow core keeps the other waiting.
+      const std::chrono::duration<double> busy = std::chrono::steady_clock::now() - started;
+      thread_speeds.record(thread, thread_plan_pairs[static_cast<size_t>(thread)], busy.count());
+      if (thread == 0) timed = true;
+    }
 #pragma omp barrier
     for (uint32_t i : shared) sum_onto(i, false);
   }
+  if (timed) speeds_changed |= thread_speeds.end_step();
   if constexpr (Track) {
     PairEnergySum total;
     for (const PairEnergySum& e : item_energy) total.add(e);

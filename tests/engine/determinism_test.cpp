@@ -17,7 +17,7 @@ bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
 }
 
-System sheared_run(int threads, int steps) {
+System sheared_run(int threads, int steps, const std::vector<double>& speeds = {}) {
 #ifdef _OPENMP
   omp_set_num_threads(threads);
 #else
@@ -26,17 +26,12 @@ System sheared_run(int threads, int steps) {
   // Fast shear and a thin skin (0.015 of a diameter), so that the run includes neighbour
   // rebuilds.
   System s = test::sheared_bench_packing(200.0, 7.5e-8, 3e-6);
+  s.fixed_thread_speeds = speeds;
   s.run(steps);
   return s;
 }
 
-TEST(Determinism, OneAndTwoThreadsGiveIdenticalBits) {
-  const System one = sheared_run(1, 400);
-  const System two = sheared_run(2, 400);
-#ifdef _OPENMP
-  omp_set_num_threads(omp_get_num_procs());
-#endif
-  EXPECT_GT(one.rebuild_count, 1u);
+void expect_same_state(const System& one, const System& two) {
   EXPECT_TRUE(same_bits(one.particles.x, two.particles.x));
   EXPECT_TRUE(same_bits(one.particles.v, two.particles.v));
   EXPECT_TRUE(same_bits(one.particles.w, two.particles.w));
@@ -55,6 +50,30 @@ TEST(Determinism, OneAndTwoThreadsGiveIdenticalBits) {
                           3 * sizeof(double)),
               0);
   }
+}
+
+TEST(Determinism, OneAndTwoThreadsGiveIdenticalBits) {
+  const System one = sheared_run(1, 400);
+  const System two = sheared_run(2, 400);
+#ifdef _OPENMP
+  omp_set_num_threads(omp_get_num_procs());
+#endif
+  EXPECT_GT(one.rebuild_count, 1u);
+  expect_same_state(one, two);
+}
+
+// The threads' shares follow their measured speeds: uneven shares, down to a thread with
+// crossing pairs only, give the same bits as one thread.
+TEST(Determinism, UnevenThreadSharesGiveIdenticalBits) {
+  const System one = sheared_run(1, 200);
+  for (const std::vector<double>& speeds :
+       {std::vector<double>{1.0, 0.6}, {0.6, 1.0}, {1.0, 0.05}, {0.05, 1.0}}) {
+    SCOPED_TRACE(::testing::Message() << "speeds " << speeds[0] << ", " << speeds[1]);
+    expect_same_state(one, sheared_run(2, 200, speeds));
+  }
+#ifdef _OPENMP
+  omp_set_num_threads(omp_get_num_procs());
+#endif
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #pragma once
 // The simulated scene: particles, cell, walls, contacts, and the time stepping that ties them
 // together. No file I/O here; the pipeline reads and writes this state.
+#include <cstdint>
 #include <vector>
 
 #include "dem/cell.hpp"
@@ -9,12 +10,12 @@
 #include "dem/material.hpp"
 #include "dem/neighbor_search.hpp"
 #include "dem/particles.hpp"
+#include "dem/thread_balance.hpp"
 #include "dem/walls.hpp"
 
 namespace dem {
 
 struct PairEnergySum;
-struct ThreadShare;
 
 struct NumericsSettings {
   double dt = 0.0;          // s, time step (see critical_time_step)
@@ -84,6 +85,10 @@ class System {
 
   void rebuild();
 
+  // Relative speeds, one per thread, to share the work by in place of the measured ones: a
+  // test's way to give the threads uneven shares (which never changes a bit). Empty: measured.
+  std::vector<double> fixed_thread_speeds;
+
  private:
   double largest_radius = 0.0;  // m, over all particles: derived, set with the list
   // Force (N) and torque (N m) sums of each particle's inner pairs, padded to four doubles so
@@ -104,6 +109,13 @@ class System {
   // hosts took longer than the search).
   std::vector<PairCandidate> candidates;
   std::vector<StoredContact> live_histories;
+  // Who owns which blocks and chunks of crossing pairs in the step being taken, the pairs
+  // that gives each thread, and the measured speeds the shares follow.
+  std::vector<ThreadShare> thread_plan;
+  std::vector<double> thread_plan_pairs;
+  ThreadSpeeds thread_speeds;
+  uint64_t list_version = 0, planned_list_version = UINT64_MAX;
+  bool speeds_changed = false;
 
   void collect_live_contacts(std::vector<StoredContact>& out) const;
   void validate_scene() const;
@@ -116,6 +128,11 @@ class System {
   void set_wall_kinematics();
   // Several threads only where the work pays for them (a big scene with at least two blocks).
   bool run_parallel() const;
+  StepWork step_work() const;
+  // Brings thread_plan up to date for a team of `threads`: on a new list or new speeds; a
+  // block moves between threads only where that is expected to save 3 % of the step.
+  void plan_thread_shares(int threads);
+  // Thread `thread`'s share: the plan's, or the even one where the team is not as planned.
   ThreadShare share_of(int thread, int threads) const;
   template <bool Track, class Law>
   void compute_forces_with(const Law& law);
