@@ -556,9 +556,16 @@ void System::plan_thread_shares(int threads) {
     return;
   }
   const StepWork work = step_work();
-  const std::vector<double>& speed = fixed ? fixed_thread_speeds : thread_speeds.speeds();
-  // Until the threads are measured the chunks follow the blocks, as they would on even cores.
-  const bool tune = fixed || thread_speeds.measured();
+  const std::vector<double> even(static_cast<size_t>(threads), 1.0);
+  const std::vector<double>& measured = thread_speeds.speeds();
+  // Until the threads are measured, and while their speeds are within 10 % of each other, the
+  // chunks follow the blocks: a chunk moved to the other thread costs that thread more than it
+  // cost its own (session 7: chunks moved by the threads' arrival at the barrier, on even
+  // cores, ran at 14.9 ns against 14.2).
+  const bool uneven =
+      thread_speeds.measured() && *std::min_element(measured.begin(), measured.end()) < 0.9;
+  const std::vector<double>& speed = fixed ? fixed_thread_speeds : uneven ? measured : even;
+  const bool tune = fixed || uneven;
   std::vector<ThreadShare> plan =
       share_out(work, split_blocks(work, speed), pl.particle_begin, speed, tune);
   if (same_team && !fixed) {
