@@ -547,6 +547,7 @@ void System::plan_thread_shares(int threads) {
   const bool same_team = thread_plan.size() == static_cast<size_t>(threads);
   if (same_team && planned_list_version == list_version && !speeds_changed && !fixed) return;
   speeds_changed = false;
+  const bool same_list = same_team && planned_list_version == list_version;
   planned_list_version = list_version;
   const PairList& pl = pairs;
   if (pl.blocks() == 0) {  // no list yet
@@ -576,6 +577,10 @@ void System::plan_thread_shares(int threads) {
       kept_blocks[static_cast<size_t>(t)] = thread_plan[static_cast<size_t>(t)].block_begin;
     kept_blocks.back() = static_cast<uint32_t>(pl.blocks());
     std::vector<ThreadShare> kept = share_out(work, kept_blocks, pl.particle_begin, speed, tune);
+    // Nor do chunks move for less than 1 %.
+    if (same_list &&
+        expected_makespan(work, kept, speed) > 0.99 * expected_makespan(work, thread_plan, speed))
+      kept = thread_plan;
     if (expected_makespan(work, plan, speed) > 0.97 * expected_makespan(work, kept, speed))
       plan.swap(kept);
   }

@@ -133,9 +133,11 @@ bool ThreadSpeeds::end_step() {
       double* const middle = r.rate + r.steps / 2;
       std::nth_element(r.rate, middle, end);
       const double now = *middle;
-      // Half the last window, half the history: a slow spell is followed within a few
-      // windows.
-      rate_[t] = measured_ && rate_[t] > 0.0 ? 0.5 * (rate_[t] + now) : now;
+      // A quarter the last window, three quarters the history: a slow spell is followed
+      // within about four windows, while the noise of single windows (a tenth either way on a
+      // busy host, where half and half swung the chunk boundary across 12 of 15 chunks) is
+      // damped.
+      rate_[t] = measured_ && rate_[t] > 0.0 ? 0.75 * rate_[t] + 0.25 * now : now;
       changed = true;
     }
     r = Record{};

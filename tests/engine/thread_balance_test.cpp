@@ -74,7 +74,7 @@ TEST(ThreadBalance, SpeedsComeFromTheTimedWork) {
   speeds.reset(2);
   EXPECT_FALSE(speeds.measured());
   bool changed = false;
-  for (int step = 0; step < 16; ++step) {
+  for (int step = 0; step < 32; ++step) {
     EXPECT_FALSE(changed);
     speeds.record(0, 1000.0, 1e-3);
     speeds.record(1, 1000.0, 4e-3);
@@ -84,25 +84,25 @@ TEST(ThreadBalance, SpeedsComeFromTheTimedWork) {
   EXPECT_TRUE(speeds.measured());
   EXPECT_DOUBLE_EQ(speeds.speeds()[0], 1.0);
   EXPECT_DOUBLE_EQ(speeds.speeds()[1], 0.25);
-  // The next window at even speeds: half the last window, half the history.
-  for (int step = 0; step < 16; ++step) {
+  // The next window at even speeds: a quarter the last window, the rest the history.
+  for (int step = 0; step < 32; ++step) {
     speeds.record(0, 1000.0, 1e-3);
     speeds.record(1, 1000.0, 1e-3);
     changed = speeds.end_step();
   }
   ASSERT_TRUE(changed);
-  EXPECT_DOUBLE_EQ(speeds.speeds()[1], (0.25e6 + 1e6) / 2 / 1e6);
+  EXPECT_DOUBLE_EQ(speeds.speeds()[1], 0.75 * 0.25 + 0.25 * 1.0);
   // A thread stalled in a few steps of a window (its CPU lent to another process) keeps its
   // speed: the median step counts.
-  for (int step = 0; step < 16; ++step) {
+  for (int step = 0; step < 32; ++step) {
     speeds.record(0, 1000.0, 1e-3);
     speeds.record(1, 1000.0, step % 4 == 0 ? 5e-3 : 1e-3);
     speeds.end_step();
   }
-  EXPECT_DOUBLE_EQ(speeds.speeds()[1], (0.625e6 + 1e6) / 2 / 1e6);
+  EXPECT_DOUBLE_EQ(speeds.speeds()[1], 0.75 * 0.4375 + 0.25 * 1.0);
   // A thread that did nothing keeps its speed.
-  for (int step = 0; step < 16; ++step) speeds.record(0, 1000.0, 1e-3), speeds.end_step();
-  EXPECT_DOUBLE_EQ(speeds.speeds()[1], 0.8125);
+  for (int step = 0; step < 32; ++step) speeds.record(0, 1000.0, 1e-3), speeds.end_step();
+  EXPECT_DOUBLE_EQ(speeds.speeds()[1], 0.578125);
 }
 
 }  // namespace

@@ -67,8 +67,8 @@ class ThreadSpeeds {
   bool measured() const { return measured_; }
 
  private:
-  // Steps per window: a few milliseconds on a big scene, shorter than the host's slow spells.
-  static constexpr int window = 16;
+  // Steps per window: about 20 ms on N20000, against slow spells of seconds.
+  static constexpr int window = 32;
   struct alignas(64) Record {
     double rate[window] = {};  // pairs per second, step by step
     int steps = 0;
