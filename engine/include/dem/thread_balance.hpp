@@ -49,8 +49,8 @@ double expected_makespan(const StepWork& work, const std::vector<ThreadShare>& s
 // median over a window of steps, smoothed from window to window. The median, because a vCPU
 // that the host takes away for a few milliseconds stalls only some steps, and the other thread
 // waits for those whatever its share (with a competing process on one CPU, shares by the mean
-// ran 8-18 % slower than even ones, by the median 2 %); a core slower at every step gets
-// fewer pairs.
+// ran 8-18 % slower than even ones, by the median 2 %, README session 10); a core slower at
+// every step gets fewer pairs.
 class ThreadSpeeds {
  public:
   // Threads start even and unmeasured.
