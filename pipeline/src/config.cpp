@@ -10,6 +10,8 @@
 #include <set>
 #include <sstream>
 
+#include "dem/pipeline/number_text.hpp"
+
 namespace dem::pipeline {
 
 using nlohmann::json;
@@ -32,13 +34,6 @@ std::string one_printable_line(std::string_view text) {
     }
   }
   return out.empty() ? std::string("configuration error") : out;
-}
-
-std::string format_number(double value) {
-  char buffer[64];
-  const auto result =
-      std::to_chars(buffer, buffer + sizeof buffer, value, std::chars_format::general);
-  return std::string(buffer, result.ptr);
 }
 
 std::string in_quotes(std::string_view key) {

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "dem/neighbor_search.hpp"
+#include "dem/pipeline/number_text.hpp"
 
 namespace dem::pipeline {
 
@@ -51,13 +52,6 @@ std::string shown(std::string_view field) {
     }
   }
   return out + (field.size() > max_chars ? "...'" : "'");
-}
-
-std::string format_number(double value) {
-  char buffer[64];
-  const auto result =
-      std::to_chars(buffer, buffer + sizeof buffer, value, std::chars_format::general);
-  return std::string(buffer, result.ptr);
 }
 
 // from_chars gives the exact round trip of %.17g and, unlike strtod, ignores the locale and

@@ -50,20 +50,17 @@ ImpactResult impact(const Material& m, double r1, double r2, double v_rel,
   return {v_after / v_rel, touching * s.numerics.dt, max_overlap};
 }
 
-double theory_restitution(double beta) {
-  return std::exp(-std::numbers::pi * beta / std::sqrt(1 - beta * beta));
-}
-
 TEST(NormalImpact, RestitutionFollowsBeta) {
   for (double beta : {0.0, 0.1, 0.45, 0.8}) {
     Material m;
     m.beta_n = m.beta_s = beta;
     // Heavy damping leaves a tiny rebound velocity: resolve the contact finer.
     const ImpactResult r = impact(m, 9e-5, 9e-5, 0.1, beta > 0.5 ? 2000 : 200);
-    EXPECT_NEAR(r.restitution, theory_restitution(beta), 0.01 * theory_restitution(beta) + 1e-4)
+    EXPECT_NEAR(r.restitution, test::theory_restitution(beta),
+                0.01 * test::theory_restitution(beta) + 1e-4)
         << "beta " << beta;
   }
-  EXPECT_NEAR(theory_restitution(0.45), 0.2053, 1e-4);
+  EXPECT_NEAR(test::theory_restitution(0.45), 0.2053, 1e-4);
 }
 
 TEST(NormalImpact, ContactDurationMatchesDampedHalfPeriod) {
@@ -90,14 +87,15 @@ TEST(NormalImpact, UnequalSizesUseReducedMass) {
   EXPECT_NEAR(r.duration, tc, 0.01 * tc);
   Material damped;
   const ImpactResult rd = impact(damped, r1, r2, v, 300);
-  EXPECT_NEAR(rd.restitution, theory_restitution(0.45), 0.01 * theory_restitution(0.45));
+  EXPECT_NEAR(rd.restitution, test::theory_restitution(0.45),
+              0.01 * test::theory_restitution(0.45));
 }
 
 TEST(NormalImpact, NoTensionModeRestitutesMore) {
   Material m;
   m.dashpot_mode = DashpotMode::no_tension;
   const ImpactResult r = impact(m, 9e-5, 9e-5, 0.1, 200);
-  EXPECT_GT(r.restitution, theory_restitution(0.45) + 0.01);
+  EXPECT_GT(r.restitution, test::theory_restitution(0.45) + 0.01);
 }
 
 }  // namespace

@@ -102,10 +102,6 @@ void shear_lattice_under_guards(const Material& m, uint64_t seed) {
   run_guarded(s, 300);
 }
 
-double theory_restitution(double beta) {
-  return std::exp(-std::numbers::pi * beta / std::sqrt(1 - beta * beta));
-}
-
 struct Collision {
   double normal_restitution;
   double kinetic_before, kinetic_after;  // J, translational + rotational
@@ -168,7 +164,7 @@ TEST(Extremes, ShearToNormalStiffnessRatioHundredthAndOne) {
     // e comes out 5 % and 8 % low (measured 0.1949 and 0.1883 against 0.2053). The theory holds
     // to 2 % once the contact is resolved (0.05 x critical: 190 and 310 steps; 0.1 x still
     // misses by 2.9 % at k_s/k_n = 0.01).
-    const double e = theory_restitution(m.beta_n);
+    const double e = test::theory_restitution(m.beta_n);
     const Collision coarse = binary_collision(m, 0.1, 0.05);
     if (HasFatalFailure()) return;
     EXPECT_NEAR(coarse.normal_restitution, e, 0.10 * e) << coarse.contact_steps << " steps";

@@ -2,6 +2,7 @@
 // Small scenes shared by the engine tests.
 #include <cmath>
 #include <fstream>
+#include <numbers>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -10,6 +11,11 @@
 #include "dem/system.hpp"
 
 namespace dem::test {
+
+// Coefficient of normal restitution of the linear spring-dashpot with damping ratio beta.
+inline double theory_restitution(double beta) {
+  return std::exp(-std::numbers::pi * beta / std::sqrt(1 - beta * beta));
+}
 
 // An open (non-periodic) box big enough that its volume does not matter.
 inline System open_scene(const Material& m) {

@@ -44,9 +44,7 @@ using test::make_scene;
 using test::ScratchDir;
 using Rng = std::mt19937_64;
 
-size_t pick(Rng& rng, size_t n) {
-  return std::uniform_int_distribution<size_t>(0, n - 1)(rng);
-}
+using dem::pipeline::test::pick;
 
 CheckpointExtras fuzz_extras() {
   CheckpointExtras extras;

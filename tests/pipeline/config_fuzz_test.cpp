@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "dem/pipeline/config.hpp"
+#include "scenes.hpp"
 
 namespace {
 
@@ -45,9 +46,7 @@ const char* const kValidConfig = R"({
 
 using Rng = std::mt19937_64;
 
-std::size_t pick(Rng& rng, std::size_t n) {
-  return std::uniform_int_distribution<std::size_t>(0, n - 1)(rng);
-}
+using dem::pipeline::test::pick;
 
 void collect_pointers(const json& node, const json::json_pointer& at,
                       std::vector<json::json_pointer>& out) {

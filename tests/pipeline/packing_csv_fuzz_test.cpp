@@ -18,15 +18,14 @@
 
 #include "dem/neighbor_search.hpp"
 #include "dem/pipeline/packing_csv.hpp"
+#include "scenes.hpp"
 
 namespace {
 
 namespace pl = dem::pipeline;
 using Rng = std::mt19937_64;
 
-size_t pick(Rng& rng, size_t n) {
-  return std::uniform_int_distribution<size_t>(0, n - 1)(rng);
-}
+using dem::pipeline::test::pick;
 
 // The header and the first 40 particles of the 4000-grain bench packing: a valid small file,
 // byte for byte in the shared format.

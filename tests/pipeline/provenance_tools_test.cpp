@@ -104,10 +104,6 @@ Outcome run_program(const std::vector<std::string>& arguments, const fs::path& l
   return outcome;
 }
 
-std::string bin(const std::string& name) {
-  return std::string(DEM_BIN_DIR) + "/" + name;
-}
-
 size_t count_of(const std::string& text, const std::string& piece) {
   size_t count = 0;
   for (size_t at = text.find(piece); at != std::string::npos; at = text.find(piece, at + 1))
@@ -134,7 +130,7 @@ class Lineage {
   // Runs one stage from the last output (if any) to `out`; returns its path.
   std::string stage(const std::string& executable, const std::string& out,
                     const std::vector<std::string>& extra = {}) {
-    std::vector<std::string> command = {bin(executable), "--config", config_path(), "--out",
+    std::vector<std::string> command = {test::bin(executable), "--config", config_path(), "--out",
                                         dir_.file(out)};
     if (!last_.empty()) {
       command.push_back("--in");
@@ -163,7 +159,7 @@ TEST(ProvenanceTools, InspectJsonSummarizesTheCheckpoint) {
   lineage.stage("dem-specimen", "specimen.h5");
   const std::string path = lineage.stage("dem-consolidate", "consolidated.h5");
 
-  const Outcome outcome = run_program({bin("dem-inspect"), path, "--json"}, dir.path());
+  const Outcome outcome = run_program({test::bin("dem-inspect"), path, "--json"}, dir.path());
   ASSERT_EQ(outcome.exit_code, 0) << outcome.err;
   const json summary = json::parse(outcome.out);
   for (const char* key : {"n_particles", "n_contacts", "step", "time", "strain_zx", "stress", "p",
@@ -203,7 +199,7 @@ TEST(ProvenanceTools, InspectJsonSummarizesTheCheckpoint) {
   // Inspecting changed nothing: the file still reads and hashes the same.
   EXPECT_EQ(read_checkpoint(path).state_hash, checkpoint.state_hash);
 
-  const Outcome table = run_program({bin("dem-inspect"), path}, dir.path());
+  const Outcome table = run_program({test::bin("dem-inspect"), path}, dir.path());
   EXPECT_EQ(table.exit_code, 0) << table.err;
   EXPECT_NE(table.out.find("void ratio"), std::string::npos) << table.out;
   EXPECT_NE(table.out.find(" Pa"), std::string::npos) << table.out;
@@ -214,7 +210,7 @@ TEST(ProvenanceTools, InspectRefusesMissingAndDamagedFilesInOneLine) {
   const std::string damaged = dir.file("damaged.h5");
   std::ofstream(damaged) << "not a checkpoint";
   for (const std::string& path : {dir.file("missing.h5"), damaged}) {
-    const Outcome outcome = run_program({bin("dem-inspect"), path, "--json"}, dir.path());
+    const Outcome outcome = run_program({test::bin("dem-inspect"), path, "--json"}, dir.path());
     EXPECT_EQ(outcome.exit_code, 1) << path;
     EXPECT_TRUE(outcome.out.empty()) << outcome.out;
     EXPECT_EQ(outcome.err.rfind("dem-inspect: error: ", 0), 0u) << outcome.err;
@@ -236,7 +232,7 @@ TEST(ProvenanceTools, VerifyReplaysTheWholeLineage) {
 
   const std::string scratch = dir.file("replay");
   const Outcome outcome =
-      run_program({bin("dem-provenance"), "verify", leaf, "--scratch", scratch}, dir.path());
+      run_program({test::bin("dem-provenance"), "verify", leaf, "--scratch", scratch}, dir.path());
   EXPECT_EQ(outcome.exit_code, 0) << outcome.out << outcome.err;
   EXPECT_EQ(count_of(outcome.out, "✓"), lineage.events() + 1) << outcome.out;
   EXPECT_EQ(count_of(outcome.out, "✗"), 0u) << outcome.out;
@@ -269,7 +265,7 @@ TEST(ProvenanceTools, VerifyFailsWhenTheRecordedLineageWasAltered) {
   // The default scratch folder goes under TMPDIR and is removed afterwards.
   const fs::path tmpdir = dir.path() / "tmp";
   fs::create_directories(tmpdir);
-  const Outcome forged_output = run_program({bin("dem-provenance"), "verify", forged_path},
+  const Outcome forged_output = run_program({test::bin("dem-provenance"), "verify", forged_path},
                                             dir.path(), {"TMPDIR=" + tmpdir.string()});
   EXPECT_NE(forged_output.exit_code, 0) << forged_output.out;
   EXPECT_NE(forged_output.out.find("✗ 1/2 specimen"), std::string::npos) << forged_output.out;
@@ -281,7 +277,8 @@ TEST(ProvenanceTools, VerifyFailsWhenTheRecordedLineageWasAltered) {
   altered.events[1]["input_state_hash"] = forged;
   const std::string broken_chain = dir.file("forged_input.h5");
   write_checkpoint(broken_chain, original.system, altered);
-  const Outcome chain = run_program({bin("dem-provenance"), "verify", broken_chain}, dir.path());
+  const Outcome chain =
+      run_program({test::bin("dem-provenance"), "verify", broken_chain}, dir.path());
   EXPECT_NE(chain.exit_code, 0) << chain.out;
   EXPECT_NE(chain.out.find("input hash chain broken"), std::string::npos) << chain.out;
 
@@ -290,11 +287,11 @@ TEST(ProvenanceTools, VerifyFailsWhenTheRecordedLineageWasAltered) {
   altered.events[0]["executable"] = "/bin/sh";
   const std::string foreign = dir.file("foreign.h5");
   write_checkpoint(foreign, original.system, altered);
-  const Outcome refused = run_program({bin("dem-provenance"), "verify", foreign}, dir.path());
+  const Outcome refused = run_program({test::bin("dem-provenance"), "verify", foreign}, dir.path());
   EXPECT_EQ(refused.exit_code, 1);
   EXPECT_NE(refused.err.find("not a dem-* stage"), std::string::npos) << refused.err;
 
-  const Outcome show = run_program({bin("dem-provenance"), "show", leaf}, dir.path());
+  const Outcome show = run_program({test::bin("dem-provenance"), "show", leaf}, dir.path());
   EXPECT_EQ(show.exit_code, 0) << show.err;
   EXPECT_NE(show.out.find("[1/2 specimen]"), std::string::npos) << show.out;
   EXPECT_NE(show.out.find("[2/2 consolidate]"), std::string::npos) << show.out;
@@ -325,7 +322,7 @@ std::string crafted_checkpoint(const TestDir& dir, const std::string& name, cons
 TEST(ProvenanceTools, VerifyReportsArgumentsItCannotReplayAndStagesThatFail) {
   TestDir dir;
   const std::string unknown = crafted_checkpoint(dir, "unknown.h5", {{"speed", 3}});
-  const Outcome refused = run_program({bin("dem-provenance"), "verify", unknown}, dir.path());
+  const Outcome refused = run_program({test::bin("dem-provenance"), "verify", unknown}, dir.path());
   EXPECT_EQ(refused.exit_code, 1);
   EXPECT_NE(refused.err.find("cannot replay argument speed = 3"), std::string::npos) << refused.err;
   // A different engine is worth a warning, not a failure by itself.
@@ -334,7 +331,7 @@ TEST(ProvenanceTools, VerifyReportsArgumentsItCannotReplayAndStagesThatFail) {
 
   // dem-specimen has no --steps: the replay fails, and says why in one line.
   const std::string failing = crafted_checkpoint(dir, "failing.h5", {{"steps", 5}});
-  const Outcome failed = run_program({bin("dem-provenance"), "verify", failing}, dir.path());
+  const Outcome failed = run_program({test::bin("dem-provenance"), "verify", failing}, dir.path());
   EXPECT_EQ(failed.exit_code, 1);
   EXPECT_NE(failed.out.find("✗ 1/1 specimen dem-specimen {\"steps\":5}: replay failed: "
                             "dem-specimen exit status 2"),
@@ -354,7 +351,7 @@ TEST(ProvenanceTools, ArchiveBundlesEventsConfigsSeriesHashesAndFigures) {
 
   const std::string tarball = dir.file("bundle.tar.gz");
   const Outcome outcome =
-      run_program({bin("dem-provenance"), "archive", specimen, "--out", tarball}, dir.path());
+      run_program({test::bin("dem-provenance"), "archive", specimen, "--out", tarball}, dir.path());
   ASSERT_EQ(outcome.exit_code, 0) << outcome.err;
   for (const fs::directory_entry& entry : fs::directory_iterator(dir.path()))
     EXPECT_EQ(entry.path().filename().string().find(".tmp."), std::string::npos)
@@ -386,7 +383,7 @@ TEST(ProvenanceTools, ArchiveBundlesEventsConfigsSeriesHashesAndFigures) {
 
   // Nothing is written when an input is missing.
   const std::string refused_tarball = dir.file("refused.tar.gz");
-  const Outcome refused = run_program({bin("dem-provenance"), "archive", specimen,
+  const Outcome refused = run_program({test::bin("dem-provenance"), "archive", specimen,
                                        dir.file("missing.h5"), "--out", refused_tarball},
                                       dir.path());
   EXPECT_EQ(refused.exit_code, 1);

@@ -38,6 +38,16 @@ class ScratchDir {
   std::filesystem::path path_;
 };
 
+// A program this project builds, by name.
+inline std::string bin(const std::string& name) {
+  return std::string(DEM_BIN_DIR) + "/" + name;
+}
+
+// One of n choices, uniformly (the fuzz tests' dice).
+inline size_t pick(std::mt19937_64& rng, size_t n) {
+  return std::uniform_int_distribution<size_t>(0, n - 1)(rng);
+}
+
 inline std::string read_whole_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::ostringstream bytes;

@@ -26,26 +26,22 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-struct Outcome {
+struct StageOutcome {
   int exit_code = -1;
   std::string err;
 };
 
 // Runs `arguments` (no shell quoting needed: the scratch paths hold no spaces) with stderr
 // captured.
-Outcome run(const std::vector<std::string>& arguments, const test::ScratchDir& dir) {
+StageOutcome run(const std::vector<std::string>& arguments, const test::ScratchDir& dir) {
   std::string command;
   for (const std::string& a : arguments) command += "'" + a + "' ";
   const std::string err = dir.file("stderr.txt");
   const int raw = std::system((command + ">/dev/null 2>'" + err + "'").c_str());
-  Outcome outcome;
+  StageOutcome outcome;
   if (raw != -1 && WIFEXITED(raw)) outcome.exit_code = WEXITSTATUS(raw);
   outcome.err = test::read_whole_file(err);
   return outcome;
-}
-
-std::string bin(const std::string& name) {
-  return std::string(DEM_BIN_DIR) + "/" + name;
 }
 
 std::vector<std::string> lines_of(const std::string& text) {
@@ -67,8 +63,8 @@ class GuardStage : public ::testing::Test {
         {"cyclic", {{"strain_rate", 5.0}}},
         {"monotonic", {{"strain_rate", 5.0}}}};
     std::ofstream(config_path()) << config.dump(2);
-    const Outcome made =
-        run({bin("dem-specimen"), "--config", config_path(), "--out", specimen()}, dir_);
+    const StageOutcome made =
+        run({test::bin("dem-specimen"), "--config", config_path(), "--out", specimen()}, dir_);
     ASSERT_EQ(made.exit_code, 0) << made.err;
   }
   std::string config_path() const { return dir_.file("guard.json"); }
@@ -80,7 +76,7 @@ class GuardStage : public ::testing::Test {
     return out;
   }
   // The failure contract shared by every trip; returns the error line.
-  std::string expect_failed_without_output(const Outcome& outcome, const std::string& exe,
+  std::string expect_failed_without_output(const StageOutcome& outcome, const std::string& exe,
                                            const std::string& out, const std::string& input_bytes) {
     EXPECT_NE(outcome.exit_code, 0) << outcome.err;
     std::vector<std::string> errors;
@@ -110,9 +106,9 @@ class GuardStage : public ::testing::Test {
 TEST_F(GuardStage, BlownUpRunStopsWithADiagnosticFileAndNoOutput) {
   const std::string input_bytes = test::read_whole_file(specimen());
   const std::string out = dir_.file("run.h5");
-  const Outcome outcome =
-      run({bin("dem-run"), "--config", config_path(), "--in", specimen(), "--out", out, "--steps",
-           "20000", "--set", "numerics.dt_factor=2", "--set", "numerics.force_dt=true"},
+  const StageOutcome outcome =
+      run({test::bin("dem-run"), "--config", config_path(), "--in", specimen(), "--out", out,
+           "--steps", "20000", "--set", "numerics.dt_factor=2", "--set", "numerics.force_dt=true"},
           dir_);
   const std::string error = expect_failed_without_output(outcome, "dem-run", out, input_bytes);
   std::printf("[ info ] %s\n", error.c_str());
@@ -121,8 +117,8 @@ TEST_F(GuardStage, BlownUpRunStopsWithADiagnosticFileAndNoOutput) {
     const LoadedCheckpoint diagnostic = read_checkpoint(diagnostic_path(out));
     EXPECT_EQ(diagnostic.extras.kind, "diagnostic");
     EXPECT_EQ(diagnostic.extras.events.back()["status"], "failed");
-    const Outcome refused =
-        run({bin("dem-run"), "--config", config_path(), "--in", diagnostic_path(out), "--out",
+    const StageOutcome refused =
+        run({test::bin("dem-run"), "--config", config_path(), "--in", diagnostic_path(out), "--out",
              dir_.file("again.h5"), "--steps", "10"},
             dir_);
     EXPECT_NE(refused.exit_code, 0);
@@ -134,9 +130,9 @@ TEST_F(GuardStage, BlownUpRunStopsWithADiagnosticFileAndNoOutput) {
 
 TEST_F(GuardStage, SoundRunPassesTheGuardsEveryStep) {
   const std::string out = dir_.file("run.h5");
-  const Outcome outcome =
-      run({bin("dem-run"), "--config", config_path(), "--in", specimen(), "--out", out, "--steps",
-           "300", "--set", "numerics.guard_interval=1"},
+  const StageOutcome outcome =
+      run({test::bin("dem-run"), "--config", config_path(), "--in", specimen(), "--out", out,
+           "--steps", "300", "--set", "numerics.guard_interval=1"},
           dir_);
   EXPECT_EQ(outcome.exit_code, 0) << outcome.err;
   EXPECT_TRUE(fs::exists(out));
@@ -146,9 +142,10 @@ TEST_F(GuardStage, SoundRunPassesTheGuardsEveryStep) {
 TEST_F(GuardStage, ServoOutOfStepsNamesTheStressReachedAndTheTarget) {
   const std::string input_bytes = test::read_whole_file(specimen());
   const std::string out = dir_.file("consolidated.h5");
-  const Outcome outcome = run({bin("dem-consolidate"), "--config", config_path(), "--in",
-                               specimen(), "--out", out, "--set", "consolidation.max_steps=200"},
-                              dir_);
+  const StageOutcome outcome =
+      run({test::bin("dem-consolidate"), "--config", config_path(), "--in", specimen(), "--out",
+           out, "--set", "consolidation.max_steps=200"},
+          dir_);
   const std::string error =
       expect_failed_without_output(outcome, "dem-consolidate", out, input_bytes);
   EXPECT_NE(error.find("consolidation stress servo"), std::string::npos) << error;
