@@ -19,6 +19,13 @@ std::string format_duration(double seconds) {
   return buf;
 }
 
+std::optional<double> eta_seconds(double elapsed_s, double fraction) {
+  if (!std::isfinite(elapsed_s) || !std::isfinite(fraction)) return std::nullopt;
+  if (fraction < kEtaMinFraction || elapsed_s < kEtaMinElapsedSeconds) return std::nullopt;
+  if (fraction >= 1.0) return 0.0;
+  return elapsed_s * (1.0 - fraction) / fraction;
+}
+
 Progress::Progress(std::string stage, double interval_s)
     : stage_(std::move(stage)), interval_s_(interval_s) {
   start_ = last_ = std::chrono::steady_clock::now();
@@ -31,9 +38,10 @@ void Progress::update(double fraction, const std::string& detail, bool force) {
   last_ = now;
   const double elapsed = std::chrono::duration<double>(now - start_).count();
   fraction = std::clamp(fraction, 0.0, 1.0);
-  const double eta = fraction > 1e-6 ? elapsed * (1.0 - fraction) / fraction : -1.0;
+  const std::optional<double> eta = eta_seconds(elapsed, fraction);
+  const std::string eta_text = eta ? format_duration(*eta) : "\u2013";
   std::fprintf(stderr, "[%s] %5.1f%%  %s  elapsed %s  ETA %s\n", stage_.c_str(), 100.0 * fraction,
-               detail.c_str(), format_duration(elapsed).c_str(), format_duration(eta).c_str());
+               detail.c_str(), format_duration(elapsed).c_str(), eta_text.c_str());
   printed_ = true;
 }
 

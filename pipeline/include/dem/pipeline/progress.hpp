@@ -1,7 +1,8 @@
 #pragma once
-// Progress lines on stderr for long runs: percent, the stage's own numbers, and an ETA, at
-// most every `interval_s` seconds.
+// Progress lines on stderr for long runs: percent, the stage's own numbers, and an ETA ("ETA –"
+// until it can be estimated), at most every `interval_s` seconds.
 #include <chrono>
+#include <optional>
 #include <string>
 
 namespace dem::pipeline {
@@ -20,5 +21,12 @@ class Progress {
 };
 
 std::string format_duration(double seconds);
+
+// The remaining time extrapolated from the share done so far, or nullopt while that share is
+// too small or too recent to extrapolate from: a servo stage reports a few tenths of a percent
+// in its first second, which would extrapolate to hundreds of hours.
+inline constexpr double kEtaMinFraction = 0.02;
+inline constexpr double kEtaMinElapsedSeconds = 10.0;
+std::optional<double> eta_seconds(double elapsed_s, double fraction);
 
 }  // namespace dem::pipeline
