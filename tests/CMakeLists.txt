@@ -41,10 +41,24 @@ if(TARGET analysis_tests)
   add_dependencies(analysis_tests dem-series dem-fabric dem-inspect dem-specimen dem-consolidate
                    dem-cyclic dem-shear)
 endif()
-# The stability-guard stage tests run these stages as programs.
+# The stability-guard stage tests run these stages as programs; the schema tests below run
+# dem-config.
 if(TARGET pipeline_tests)
-  add_dependencies(pipeline_tests dem-specimen dem-consolidate dem-run)
+  add_dependencies(pipeline_tests dem-specimen dem-consolidate dem-run dem-config)
 endif()
+# The key reference in docs/user-guide.md and experiments/experiment.schema.json are
+# dem-config's output (make docs-reference); a schema change without regenerating them fails
+# here.
+add_test(NAME pipeline.generated_reference_in_sync
+         COMMAND bash ${CMAKE_SOURCE_DIR}/tests/pipeline/generated_reference_test.sh
+                 ${CMAKE_SOURCE_DIR} $<TARGET_FILE_DIR:dem-config>)
+set_tests_properties(pipeline.generated_reference_in_sync PROPERTIES LABELS pipeline)
+# The shipped experiments against the JSON Schema, and the schema against resolve() (through
+# dem-config --resolve) on broken copies, with Debian's interpreter and python3-jsonschema.
+add_test(NAME pipeline.experiment_schema
+         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/pipeline/experiment_schema_test.py
+                 $<TARGET_FILE:dem-config>)
+set_tests_properties(pipeline.experiment_schema PROPERTIES LABELS pipeline)
 # The report generator's pure helpers (arcs, sign changes), with Debian's interpreter.
 add_test(NAME analysis.report_helpers
          COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/report_helpers_test.py)
@@ -52,3 +66,10 @@ set_tests_properties(analysis.report_helpers PROPERTIES LABELS analysis)
 add_test(NAME analysis.experiment_stamps
          COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/experiment_stamps_test.py)
 set_tests_properties(analysis.experiment_stamps PROPERTIES LABELS analysis)
+# The XDMF sidecar as a real reader (meshio) sees it, against dem-inspect's contact counts. It
+# runs the stage binaries, which `make test` builds before ctest starts.
+add_test(NAME analysis.xdmf_contacts
+         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/xdmf_contacts_test.py
+                 ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(analysis.xdmf_contacts PROPERTIES LABELS analysis TIMEOUT 600
+                     ENVIRONMENT ${dem_test_environment})

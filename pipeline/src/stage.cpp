@@ -125,7 +125,7 @@ void write_diagnostic(const StageSpec& spec, StageRun& run, const std::string& i
     logged["diagnostic"] = path;
     extras.events.push_back(logged);
     write_checkpoint(path, run.system, extras);
-    write_xdmf_sidecar_or_warn(path, run.system.particles.size(), spec.executable);
+    write_xdmf_sidecar_or_warn(path, run.system, spec.executable);
     event["diagnostic"] = path;
     std::fprintf(stderr, "[%s] wrote the state at the failure to %s\n", spec.stage.c_str(),
                  path.c_str());
@@ -231,7 +231,7 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
     event["status"] = "ok";
     run.extras.events.push_back(event);
     write_checkpoint(out_path, run.system, run.extras);
-    write_xdmf_sidecar_or_warn(out_path, run.system.particles.size(), spec.executable);
+    write_xdmf_sidecar_or_warn(out_path, run.system, spec.executable);
     append_line(events_path, event.dump());
     std::fprintf(stderr, "[%s] wrote %s (%s, state %s) in %s s\n", spec.stage.c_str(),
                  out_path.c_str(), run.output_kind.c_str(), output_hash.substr(0, 12).c_str(),

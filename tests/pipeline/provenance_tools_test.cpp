@@ -19,6 +19,7 @@
 
 #include "dem/measure.hpp"
 #include "dem/pipeline/checkpoint.hpp"
+#include "dem/pipeline/contact_lines.hpp"
 #include "dem/pipeline/hdf5_file.hpp"
 #include "dem/pipeline/xdmf.hpp"
 #include "scenes.hpp"
@@ -402,12 +403,24 @@ TEST(ProvenanceTools, StagesWriteAnXdmfSidecarThatNamesTheCheckpointDatasets) {
   ASSERT_TRUE(fs::exists(sidecar));
   const std::string xml = read_text(sidecar);
 
-  const size_t n = read_checkpoint(specimen).system.particles.size();
-  EXPECT_EQ(xml, xdmf_sidecar_text("specimen.h5", n));
+  // The stage drew the contacts from its state in memory; the state read back gives the same.
+  const LoadedCheckpoint checkpoint = read_checkpoint(specimen);
+  const size_t n = checkpoint.system.particles.size();
+  const std::vector<ContactLine> contacts = grain_contact_lines(checkpoint.system);
+  EXPECT_EQ(xml, xdmf_sidecar_text("specimen.h5", n, contacts));
+  System measured = checkpoint.system;
+  measured.compute_forces();
+  EXPECT_EQ(contacts.size(), measure(measured).grain_contacts);
+  EXPECT_GT(contacts.size(), 0u);
+
   EXPECT_NE(xml.find("Version=\"3.0\""), std::string::npos);
+  EXPECT_NE(xml.find("GridType=\"Collection\" CollectionType=\"Spatial\""), std::string::npos);
   EXPECT_NE(xml.find("TopologyType=\"Polyvertex\" NumberOfElements=\"" + std::to_string(n)),
             std::string::npos);
-  EXPECT_NE(xml.find("GeometryType=\"XYZ\""), std::string::npos);
+  EXPECT_NE(xml.find("TopologyType=\"Polyline\" NumberOfElements=\"" +
+                     std::to_string(contacts.size()) + "\" NodesPerElement=\"2\""),
+            std::string::npos);
+  EXPECT_EQ(count_of(xml, "GeometryType=\"XYZ\""), 2u);
   // By base name only, so that the pair can be moved together.
   EXPECT_EQ(xml.find(dir.path().string()), std::string::npos);
 
@@ -428,24 +441,31 @@ TEST(ProvenanceTools, StagesWriteAnXdmfSidecarThatNamesTheCheckpointDatasets) {
   EXPECT_NE(xml.find("NumberType=\"UChar\" Precision=\"1\">specimen.h5:/particles/kind<"),
             std::string::npos);
   EXPECT_EQ(file.read_vector<uint8_t>("/particles/kind", n).size(), n);
+  EXPECT_NE(xml.find("NumberType=\"Int\" Precision=\"8\">specimen.h5:/particles/id<"),
+            std::string::npos);
+  EXPECT_EQ(file.read_vector<uint64_t>("/particles/id", n).size(), n);
+  EXPECT_EQ(count_of(xml, "Format=\"HDF\""), 6u);
 }
 
 TEST(ProvenanceTools, XdmfSidecarEscapesTheFileNameAndNeverReplacesTheCheckpoint) {
   TestDir dir;
   const std::string odd = dir.file("a&b<c>.h5");
-  write_xdmf_sidecar(odd, 7);
+  write_xdmf_sidecar(odd, 7, {});
   const std::string xml = read_text(dir.file("a&b<c>.xmf"));
   EXPECT_NE(xml.find(">a&amp;b&lt;c&gt;.h5:/particles/position<"), std::string::npos) << xml;
   EXPECT_NE(xml.find("NumberOfElements=\"7\""), std::string::npos);
 
+  const System scene = test::make_scene(test::Boundary::periodic);
   const std::string named_like_sidecar = dir.file("state.xmf");
   std::ofstream(named_like_sidecar) << "checkpoint bytes";
-  EXPECT_THROW(write_xdmf_sidecar(named_like_sidecar, 7), std::runtime_error);
+  EXPECT_THROW(write_xdmf_sidecar(named_like_sidecar, 7, {}), std::runtime_error);
   EXPECT_EQ(read_text(named_like_sidecar), "checkpoint bytes");
-  EXPECT_FALSE(write_xdmf_sidecar_or_warn(named_like_sidecar, 7, "test"));
+  EXPECT_FALSE(write_xdmf_sidecar_or_warn(named_like_sidecar, scene, "test"));
 
   // A folder that cannot be written: a warning, no exception.
-  EXPECT_FALSE(write_xdmf_sidecar_or_warn(dir.file("no/such/folder/x.h5"), 7, "test"));
+  EXPECT_FALSE(write_xdmf_sidecar_or_warn(dir.file("no/such/folder/x.h5"), scene, "test"));
+  EXPECT_TRUE(write_xdmf_sidecar_or_warn(dir.file("scene.h5"), scene, "test"));
+  EXPECT_TRUE(fs::exists(dir.file("scene.xmf")));
 }
 
 }  // namespace
