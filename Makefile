@@ -1,15 +1,5 @@
-# Entry points for users and CI. The build itself is CMake (Release by default).
-#   make          install missing packages, build, run the quick experiment
-#   make test     build and run every test (CTest)
-#   make test-sanitize   unit tests under AddressSanitizer + UndefinedBehaviorSanitizer
-#   make bench    benchmark suite on the shared packings
-#   make quick | make paper   the experiment DAG of the study (runs/<exp>/), then its figures
-#                 and report; make -j2 for independent branches side by side
-#   make figures EXP=<name>   figures and report of runs/<name>/
-#   make reproduction         publish runs/paper's outcome into docs/reproduction/
-#   make rate-check EXP=<name>  the cyclic stage at half the rate, and the change it makes
-#   make liquefaction-check EXP=<name>  the cyclic stage continued until it liquefies
-#   make seeds EXP=<name> SEEDS="1 2 3"   the DAG per specimen seed and the anisotropy spread
+# Entry points for users and CI; `make help` lists them. The build itself is CMake (Release by
+# default). A target's `## ` comment is its line in `make help`.
 PYTHON ?= /usr/bin/python3
 BUILD ?= build
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
@@ -20,17 +10,24 @@ EXPERIMENTS ?= experiments
 RUNS ?= runs
 BIN := $(BUILD)/bin
 
-.PHONY: all deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds rate-check liquefaction-check clean format quick paper run-experiment
+.PHONY: all help deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds \
+  rate-check liquefaction-check clean format quick paper run-experiment docs-reference
 
-all: quick
+all: quick ## the default: install missing packages, build, run the quick study with figures
+
+help: ## this list
+	@awk -F':.*## ' '/^[a-zA-Z][a-zA-Z0-9_-]*:.*## / {printf "  make %-20s %s\n", $$1, $$2}' \
+	  $(MAKEFILE_LIST)
+	@echo "Variables: EXP=<name> (experiments/<name>.json; default quick), RUNS (runs), BUILD (build),"
+	@echo "  JOBS (parallel compile jobs), PYTHON (/usr/bin/python3); make -j2 runs DAG branches side by side."
 
 # Build first, then let a second make decide what is stale: the binaries are then plain files
 # whose times tell which checkpoints they invalidate.
-quick: build
+quick: build ## the 1,000-grain study: DAG, figures, runs/quick/report.md (minutes)
 	$(MAKE) --no-print-directory run-experiment EXP=quick
 	$(MAKE) --no-print-directory figures-only EXP=quick
 
-paper: build
+paper: build ## the 10,000-grain study of the paper: DAG, figures, report
 	$(MAKE) --no-print-directory run-experiment EXP=paper
 	$(MAKE) --no-print-directory figures-only EXP=paper
 
@@ -38,53 +35,54 @@ paper: build
 include analysis/figures.mk
 
 # The DAG (and its parameter stamps) is read only when an experiment is being run.
+run-experiment: ## the DAG of experiments/<EXP>.json into runs/<EXP>/ (checkpoints only)
 ifneq ($(filter run-experiment experiment $(RUNS)/%,$(MAKECMDGOALS)),)
 run-experiment: experiment
 include experiments/dag.mk
 endif
 
-deps:
+deps: ## install missing Debian packages (scripts/install-deps)
 	@scripts/install-deps
 
 $(BUILD)/CMakeCache.txt: | deps
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release
 
-build: deps $(BUILD)/CMakeCache.txt
+build: deps $(BUILD)/CMakeCache.txt ## configure and build every executable into build/bin/
 	cmake --build $(BUILD) -j $(JOBS)
 
-test: build
+test: build ## build and run every test (CTest)
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
 
 # The tools' tests (ProvenanceTools) and the generation test (SpecimenGeneration, a few
 # thousand grain-steps of stage binaries) are left out to keep CI short; the unit tests are
 # what the sanitizers check. A unity build (a few sources compiled as one) parses the heavy
 # headers once per batch: 281 s instead of 413 s on 2 cores, which keeps CI inside 15 minutes.
-test-sanitize: deps
+test-sanitize: deps ## the unit tests under AddressSanitizer + UndefinedBehaviorSanitizer
 	cmake -S . -B $(BUILD)-sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDEM_SANITIZE=ON \
 	  -DCMAKE_UNITY_BUILD=ON
 	cmake --build $(BUILD)-sanitize -j $(JOBS) --target engine_tests pipeline_tests
 	ctest --test-dir $(BUILD)-sanitize --output-on-failure -j $(JOBS) -L "engine|pipeline" -E "ProvenanceTools|SpecimenGeneration"
 
-bench: build
+bench: build ## throughput benchmark on the shared packings (docs/performance.md)
 	$(PYTHON) bench/run_suite.py --bin $(BUILD)/bin/dem-bench --shared $(SHARED) --steps $(BENCH_STEPS)
 
 # Time-step sweep 0.05 .. 1.5 x the critical estimate under shear, with the stability guard,
 # then the long soak.
-stress: build
+stress: build ## time-step sweep under the stability guards, then the soak
 	$(BUILD)/bin/dem-stress-dt --packing $(SHARED)/bench/packing_N4000.csv
 	$(MAKE) --no-print-directory soak
 
-# Long soak (issue 6): SOAK_EXP's cyclic stage for SOAK_CYCLES cycles from its consolidated
+# Long soak: SOAK_EXP's cyclic stage for SOAK_CYCLES cycles from its consolidated
 # checkpoint (built first if missing): exit 0, energy closure within the warning threshold,
 # resident memory flat. Writes $(RUNS)/soak/soak.json.
 SOAK_EXP ?= quick
 SOAK_CYCLES ?= 50
-soak: build
+soak: build ## SOAK_CYCLES cycles of SOAK_EXP's cyclic stage: closure, flat memory
 	$(MAKE) --no-print-directory EXP=$(SOAK_EXP) $(RUNS)/$(SOAK_EXP)/consolidated.h5
 	$(PYTHON) bench/soak_cyclic.py --bin $(BIN) --exp $(EXPERIMENTS)/$(SOAK_EXP).json \
 	  --in $(RUNS)/$(SOAK_EXP)/consolidated.h5 --out $(RUNS)/soak-$(SOAK_EXP) --cycles $(SOAK_CYCLES)
 
-# Run time against error (issue 5): every numerical setting of the shear stages against the
+# Run time against error: every numerical setting of the shear stages against the
 # most conservative one, on a consolidated specimen of BENCH_EXP (about 40 min on a quiet
 # 2-core machine for the full grid; not part of CI). Resumes where it stopped; writes
 # $(BENCH_OUT)/accuracy.csv, accuracy.png and prints the chosen defaults. A one-minute check
@@ -95,14 +93,13 @@ BENCH_GRID ?= full
 BENCH_OUT ?= $(RUNS)/bench-accuracy$(if $(filter-out full,$(BENCH_GRID)),-$(BENCH_GRID))
 BENCH_JOBS ?= 1
 BENCH_ARGS ?=
-bench-accuracy: build
-	$(PYTHON) analysis/bench_accuracy.py --exp $(EXPERIMENTS)/$(BENCH_EXP).json --bin $(BIN) \
+bench-accuracy: build ## run time against error of the shear stages' settings
+	$(PYTHON) bench/bench_accuracy.py --exp $(EXPERIMENTS)/$(BENCH_EXP).json --bin $(BIN) \
 	  --out $(BENCH_OUT) --grid $(BENCH_GRID) --jobs $(BENCH_JOBS) $(BENCH_ARGS)
 
-# Specimen-to-specimen spread (issue 7): the whole DAG, figures and report for every seed of
 # The cyclic stage again at half cyclic.strain_rate from the same consolidated state, and the
 # change of the stress path (runs/<exp>/rate-check/rate_check.md, in the report).
-rate-check: build
+rate-check: build ## EXP's cyclic stage again at half the rate, and the change
 	$(PYTHON) analysis/rate_check.py --run $(RUNS)/$(EXP) --config $(EXPERIMENTS)/$(EXP).json \
 	  --bin $(BUILD)/bin
 
@@ -110,13 +107,14 @@ rate-check: build
 # most LIQ_CYCLES cycles), for a specimen that does not liquefy within cyclic.cycles: its event
 # (runs/<exp>/liquefaction-check/events.jsonl) gives the cycles to liquefaction in the report.
 LIQ_CYCLES ?= 60
-liquefaction-check: build
+liquefaction-check: build ## EXP's cyclic stage continued until initial liquefaction
 	@mkdir -p $(RUNS)/$(EXP)/liquefaction-check
 	$(BIN)/dem-cyclic --config $(EXPERIMENTS)/$(EXP).json --in $(RUNS)/$(EXP)/consolidated.h5 \
 	  --out $(RUNS)/$(EXP)/liquefaction-check/a_$(LIQ_CYCLES)_cycles.h5 \
 	  --events $(RUNS)/$(EXP)/liquefaction-check/events.jsonl \
 	  --set cyclic.cycles=$(LIQ_CYCLES) --set cyclic.stop_at_liquefaction=true
 
+# Specimen-to-specimen spread: the whole DAG, figures and report for every seed of
 # SEEDS (runs/<exp>-seed<n>/, numerics.seed overridden in every stage), then the table of the
 # anisotropy per seed with its noise floor: runs/<exp>-seeds.md. SEED_SCOPE=cons runs only
 # what the noise floor needs (specimen, consolidation, both monotonic shears from it);
@@ -124,7 +122,7 @@ liquefaction-check: build
 SEEDS ?= 1 2 3
 SEED_SCOPE ?= all
 SEED_RUNS ?=
-seeds: build
+seeds: build ## the DAG of EXP once per seed in SEEDS, and the anisotropy spread
 	@for s in $(SEEDS); do \
 	  if [ "$(SEED_SCOPE)" = cons ]; then \
 	    $(MAKE) --no-print-directory EXP=$(EXP) SEED=$$s $(RUNS)/$(EXP)-seed$$s/mono_cons_pos.h5 \
@@ -141,11 +139,18 @@ seeds: build
 # hashes; not the checkpoints) into REPRO_OUT: make reproduction [REPRO_EXP=paper].
 REPRO_EXP ?= paper
 REPRO_OUT ?= docs/reproduction
-reproduction:
+reproduction: ## publish runs/<REPRO_EXP>'s outcome into docs/reproduction/
 	$(PYTHON) analysis/publish_reproduction.py --run $(RUNS)/$(REPRO_EXP) --out $(REPRO_OUT)
 
-format:
+format: ## clang-format every C++ source
 	clang-format -i $$(git ls-files '*.cpp' '*.hpp')
 
-clean:
+# The experiment-key reference (in docs/user-guide.md) and the JSON Schema of experiment
+# files (experiments/experiment.schema.json), generated from the schema in pipeline/; a test
+# fails when the checked-in copies differ from what the build generates.
+docs-reference: $(BUILD)/CMakeCache.txt ## regenerate the experiment-key reference and JSON Schema
+	cmake --build $(BUILD) --target dem-config -j $(JOBS)
+	scripts/generate-docs-reference $(BIN)
+
+clean: ## remove the build folders (not runs/)
 	rm -rf $(BUILD) $(BUILD)-sanitize

@@ -27,7 +27,7 @@ FIG_TABLE_FILES := $(foreach s,$(FIG_STATES),$(FIG_TABLES)/$(s).series.csv \
 
 # Build first, then a second make: the tools are then plain files whose times tell which
 # tables they invalidate (as for the experiment DAG).
-figures: build
+figures: build ## figures and report of runs/<EXP>/ (after a run)
 	$(MAKE) --no-print-directory -f $(firstword $(MAKEFILE_LIST)) figures-only EXP=$(EXP)
 
 figures-only: figure-tables

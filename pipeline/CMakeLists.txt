@@ -10,3 +10,7 @@ target_compile_definitions(dem_pipeline PRIVATE
 target_link_libraries(dem_pipeline PUBLIC dem_engine nlohmann_json::nlohmann_json spdlog::spdlog CLI11::CLI11
   ${HDF5_C_LIBRARIES} OpenSSL::Crypto)
 target_include_directories(dem_pipeline PUBLIC ${HDF5_INCLUDE_DIRS})
+
+# dem-config: the experiment schema for users (key reference, JSON Schema, a resolved file).
+add_executable(dem-config tools/dem_config.cpp)
+target_link_libraries(dem-config PRIVATE dem_pipeline CLI11::CLI11)

@@ -1,6 +1,7 @@
 #include "dem/pipeline/config.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -36,8 +37,15 @@ std::string one_printable_line(std::string_view text) {
   return out.empty() ? std::string("configuration error") : out;
 }
 
+// Appends rather than `"'" + std::string(key)`: GCC 12 warns falsely (-Wrestrict) on a
+// literal plus a temporary string once inlined.
 std::string in_quotes(std::string_view key) {
-  return "'" + std::string(key) + "'";
+  std::string quoted;
+  quoted.reserve(key.size() + 2);
+  quoted += '\'';
+  quoted += key;
+  quoted += '\'';
+  return quoted;
 }
 
 // "string \"NaN\"", "number 2.5", "array of 3 elements": never dumps containers, whose depth
@@ -367,14 +375,133 @@ bool is_file_name_safe(const std::string& name) {
   });
 }
 
-// A pipe inside a doc ("|gamma_zx|") would end the Markdown cell.
-std::string table_cell(const std::string& text) {
+// Markdown text from a doc: a pipe ("|gamma_zx|") would end a table cell, and "<name>" would
+// be taken for an HTML tag and vanish ("p' < 0.05" and "<=" are safe and stay as written).
+std::string markdown_text(const std::string& text) {
   std::string out;
-  for (char c : text) {
-    if (c == '|') out += '\\';
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    const char next = i + 1 < text.size() ? text[i + 1] : ' ';
+    const bool opens_tag = c == '<' && (std::isalpha(static_cast<unsigned char>(next)) ||
+                                        next == '/' || next == '!' || next == '?');
+    if (c == '|' || opens_tag) out += '\\';
     out += c;
   }
   return out;
+}
+
+// "array of 3 numbers" rather than "array of numbers, 3 elements" in a separate column.
+std::string reference_type(const KeySpec& spec) {
+  const bool numbers = spec.type == ValueType::number_array;
+  switch (spec.type) {
+    case ValueType::object:
+      return "section";
+    case ValueType::number_array:
+    case ValueType::string_array:
+      if (spec.length)
+        return std::string("array of ")
+            .append(std::to_string(*spec.length))
+            .append(numbers ? " numbers" : " strings");
+      return std::string(type_name(spec.type));
+    default:
+      return std::string(type_name(spec.type));
+  }
+}
+
+// A resolved default as a user writes it in the file: shortest round-trip numbers (0.00014,
+// not 0.00014000000000000001), strings in quotes.
+std::string default_text(const json& value) {
+  if (value.is_number_float()) return format_number(value.get<double>());
+  if (value.is_array()) {
+    std::string text = "[";
+    for (std::size_t i = 0; i < value.size(); ++i) {
+      if (i) text += ", ";
+      text += default_text(value[i]);
+    }
+    return text + "]";
+  }
+  return value.dump();
+}
+
+// Bounds that are whole numbers are written as integers ("exclusiveMinimum": 0, not 0.0).
+json bound_value(double bound) {
+  constexpr double largest_exact_integer = 9007199254740992.0;  // 2^53
+  if (bound == std::floor(bound) && std::abs(bound) <= largest_exact_integer)
+    return static_cast<std::int64_t>(bound);
+  return bound;
+}
+
+// The range of a number, an integer or a number-array element, as JSON Schema keywords.
+void add_range(const KeySpec& spec, bool integer, json& node) {
+  if (spec.min) node[spec.min_exclusive ? "exclusiveMinimum" : "minimum"] = bound_value(*spec.min);
+  if (spec.max) node[spec.max_exclusive ? "exclusiveMaximum" : "maximum"] = bound_value(*spec.max);
+  if (!integer) return;
+  // resolve() stores integers as int64 and refuses any it cannot hold.
+  constexpr double two_to_63 = 9223372036854775808.0;
+  if (!spec.min || *spec.min < -two_to_63)
+    node["minimum"] = std::numeric_limits<std::int64_t>::min();
+  if (!spec.max || *spec.max >= two_to_63)
+    node["maximum"] = std::numeric_limits<std::int64_t>::max();
+}
+
+// The type and rule of one scalar value (a key, or an element of an array key).
+json scalar_schema(const KeySpec& spec, ValueType type) {
+  json node = json::object();
+  switch (type) {
+    case ValueType::number:
+    case ValueType::integer:
+      node["type"] = type == ValueType::number ? "number" : "integer";
+      add_range(spec, type == ValueType::integer, node);
+      break;
+    case ValueType::boolean:
+      node["type"] = "boolean";
+      break;
+    case ValueType::string:
+      node["type"] = "string";
+      if (!spec.allowed.empty()) node["enum"] = spec.allowed;
+      break;
+    default:
+      throw std::logic_error("schema key '" + spec.key + "' is no scalar");
+  }
+  return node;
+}
+
+// The JSON Schema of section (the root for ""), its members' schemas nested inside.
+json section_schema(const Schema& schema, const std::string& section) {
+  json node = {{"type", "object"}, {"additionalProperties", false}};
+  json properties = json::object();
+  json required = json::array();
+  for (const KeySpec& spec : schema.keys()) {
+    if (parent_of(spec.key) != section) continue;
+    json member;
+    switch (spec.type) {
+      case ValueType::object:
+        member = section_schema(schema, spec.key);
+        break;
+      case ValueType::number_array:
+      case ValueType::string_array:
+        member = {{"type", "array"},
+                  {"items",
+                   scalar_schema(spec, spec.type == ValueType::number_array ? ValueType::number
+                                                                            : ValueType::string)}};
+        if (spec.length) member["minItems"] = member["maxItems"] = *spec.length;
+        break;
+      default:
+        member = scalar_schema(spec, spec.type);
+    }
+    member["description"] = spec.doc;
+    if (schema.needed(spec)) {
+      required.push_back(last_segment(spec.key));
+    } else if (spec.type == ValueType::object) {
+      member["default"] = json::object();
+    } else {
+      member["default"] = schema.check(spec, spec.default_value, "default of " + spec.key);
+    }
+    properties[last_segment(spec.key)] = std::move(member);
+  }
+  node["properties"] = std::move(properties);
+  if (!required.empty()) node["required"] = std::move(required);
+  return node;
 }
 
 [[noreturn]] void wrong_accessor(std::string_view key, std::string_view expected,
@@ -385,6 +512,10 @@ std::string table_cell(const std::string& text) {
 
 Schema build_experiment_schema() {
   Schema s;
+  s.describe("DEM experiment configuration",
+             "One experiment of the DEM pipeline, read by dem-specimen, dem-consolidate, "
+             "dem-cyclic, dem-shear and dem-run: every quantity in SI units (each key's "
+             "description gives its unit in parentheses), unknown keys refused.");
   const dem::Material paper;  // the paper's Table 1 values are the defaults
   s.add("name", ValueType::string, "experiment name, used for runs/<name>/ (text)").require();
 
@@ -591,55 +722,64 @@ Schema build_experiment_schema() {
       .at_least(0)
       .default_to(1000);
 
-  s.add_rule([](const json& r) -> std::optional<std::string> {
-    const double factor = r["numerics"]["dt_factor"].get<double>();
-    if (factor > 1.0 && !r["numerics"]["force_dt"].get<bool>())
-      return "key 'numerics.dt_factor' = " + format_number(factor) +
-             " exceeds the critical time step estimate (1); set 'numerics.force_dt' = true to "
-             "allow it";
-    return std::nullopt;
-  });
+  s.add_rule(
+      "'numerics.dt_factor' above 1 needs 'numerics.force_dt' = true",
+      [](const json& r) -> std::optional<std::string> {
+        const double factor = r["numerics"]["dt_factor"].get<double>();
+        if (factor > 1.0 && !r["numerics"]["force_dt"].get<bool>())
+          return "key 'numerics.dt_factor' = " + format_number(factor) +
+                 " exceeds the critical time step estimate (1); set 'numerics.force_dt' = true to "
+                 "allow it";
+        return std::nullopt;
+      });
   // The inertial mode's rate is judged by its target, not by check_quasi_static's strain_rate
   // (only a cap there), so the quasi-static limit is checked here.
-  s.add_rule([](const json& r) -> std::optional<std::string> {
-    const double limit = r["numerics"]["max_inertial_number"].get<double>();
-    for (const char* section : {"cyclic", "monotonic"}) {
-      const json& sec = r[section];
-      const double target = sec["target_inertial_number"].get<double>();
-      if (sec["rate_mode"].get<std::string>() == "inertial" && target > limit)
-        return std::string("key '") + section +
-               ".target_inertial_number' = " + format_number(target) +
-               " exceeds 'numerics.max_inertial_number' = " + format_number(limit);
-    }
-    return std::nullopt;
-  });
-  s.add_rule([](const json& r) -> std::optional<std::string> {
-    double sum = 0.0;
-    for (const json& f : r["specimen"]["mass_fractions"]) sum += f.get<double>();
-    if (std::abs(sum - 1.0) > 1e-9)
-      return "key 'specimen.mass_fractions' sums to " + format_number(sum) +
-             ", must sum to 1 (within 1e-9)";
-    return std::nullopt;
-  });
-  s.add_rule([](const json& r) -> std::optional<std::string> {
-    const json& strains = r["branches"]["residual_strains"];
-    const json& names = r["branches"]["names"];
-    if (strains.size() != names.size())
-      return "keys 'branches.residual_strains' (" + std::to_string(strains.size()) +
-             " elements) and 'branches.names' (" + std::to_string(names.size()) +
-             " elements) must have equal lengths";
-    std::set<std::string> seen;
-    for (std::size_t i = 0; i < names.size(); ++i) {
-      const std::string& name = names[i].get_ref<const std::string&>();
-      if (!is_file_name_safe(name))
-        return "key 'branches.names[" + std::to_string(i) + "]' = \"" + name +
-               "\" must be non-empty letters, digits, '_' or '-'";
-      if (!seen.insert(name).second)
-        return "key 'branches.names[" + std::to_string(i) + "]' = \"" + name +
-               "\" repeats an earlier name";
-    }
-    return std::nullopt;
-  });
+  s.add_rule(
+      "in 'cyclic' and 'monotonic', 'rate_mode' = 'inertial' needs "
+      "'target_inertial_number' <= 'numerics.max_inertial_number'",
+      [](const json& r) -> std::optional<std::string> {
+        const double limit = r["numerics"]["max_inertial_number"].get<double>();
+        for (const char* section : {"cyclic", "monotonic"}) {
+          const json& sec = r[section];
+          const double target = sec["target_inertial_number"].get<double>();
+          if (sec["rate_mode"].get<std::string>() == "inertial" && target > limit)
+            return std::string("key '") + section +
+                   ".target_inertial_number' = " + format_number(target) +
+                   " exceeds 'numerics.max_inertial_number' = " + format_number(limit);
+        }
+        return std::nullopt;
+      });
+  s.add_rule("'specimen.mass_fractions' sum to 1 (within 1e-9)",
+             [](const json& r) -> std::optional<std::string> {
+               double sum = 0.0;
+               for (const json& f : r["specimen"]["mass_fractions"]) sum += f.get<double>();
+               if (std::abs(sum - 1.0) > 1e-9)
+                 return "key 'specimen.mass_fractions' sums to " + format_number(sum) +
+                        ", must sum to 1 (within 1e-9)";
+               return std::nullopt;
+             });
+  s.add_rule(
+      "'branches.residual_strains' and 'branches.names' have equal lengths; the names "
+      "are distinct, each non-empty letters, digits, '_' or '-'",
+      [](const json& r) -> std::optional<std::string> {
+        const json& strains = r["branches"]["residual_strains"];
+        const json& names = r["branches"]["names"];
+        if (strains.size() != names.size())
+          return "keys 'branches.residual_strains' (" + std::to_string(strains.size()) +
+                 " elements) and 'branches.names' (" + std::to_string(names.size()) +
+                 " elements) must have equal lengths";
+        std::set<std::string> seen;
+        for (std::size_t i = 0; i < names.size(); ++i) {
+          const std::string& name = names[i].get_ref<const std::string&>();
+          if (!is_file_name_safe(name))
+            return "key 'branches.names[" + std::to_string(i) + "]' = \"" + name +
+                   "\" must be non-empty letters, digits, '_' or '-'";
+          if (!seen.insert(name).second)
+            return "key 'branches.names[" + std::to_string(i) + "]' = \"" + name +
+                   "\" repeats an earlier name";
+        }
+        return std::nullopt;
+      });
   return s;
 }
 
@@ -740,8 +880,23 @@ KeySpec& Schema::add(std::string dotted_key, ValueType type, std::string doc) {
   return keys_.back();
 }
 
-void Schema::add_rule(CrossRule rule) {
+void Schema::add_rule(std::string doc, CrossRule rule) {
+  rule_docs_.push_back(std::move(doc));
   rules_.push_back(std::move(rule));
+}
+
+void Schema::describe(std::string title, std::string summary) {
+  title_ = std::move(title);
+  summary_ = std::move(summary);
+}
+
+bool Schema::needed(const KeySpec& spec) const {
+  if (spec.required) return true;
+  if (spec.type != ValueType::object) return false;
+  const std::string prefix = spec.key + ".";
+  return std::any_of(keys_.begin(), keys_.end(), [&](const KeySpec& member) {
+    return member.required && member.key.starts_with(prefix);
+  });
 }
 
 const KeySpec* Schema::find(std::string_view dotted_key) const {
@@ -836,18 +991,41 @@ json Schema::resolve(const json& config, std::string_view source) const {
 
 std::string Schema::reference() const {
   std::ostringstream out;
-  out << "| key | type | default | rule | meaning |\n|---|---|---|---|---|\n";
+  out << "| key | type | meaning (unit) | default | rule |\n|---|---|---|---|---|\n";
   for (const KeySpec& spec : keys_) {
-    std::string rule = spec.rule_text();
-    if (spec.length)
-      rule += (rule.empty() ? "" : ", ") + std::to_string(*spec.length) + " elements";
-    std::string fallback = spec.required                    ? "required"
-                           : spec.type == ValueType::object ? ""
-                                                            : spec.default_value.dump();
-    out << "| `" << spec.key << "` | " << type_name(spec.type) << " | " << fallback << " | " << rule
-        << " | " << table_cell(spec.doc) << " |\n";
+    std::string fallback;
+    if (needed(spec))
+      fallback = "required";
+    else if (spec.type == ValueType::object)
+      fallback = "optional";  // left out, it is {}: every member takes its default
+    else
+      fallback.append("`")
+          .append(default_text(check(spec, spec.default_value, "default of " + spec.key)))
+          .append("`");
+    out << "| `" << spec.key << "` | " << reference_type(spec) << " | " << markdown_text(spec.doc)
+        << " | " << markdown_text(fallback) << " | " << markdown_text(spec.rule_text()) << " |\n";
+  }
+  if (!rule_docs_.empty()) {
+    out << "\nRules across keys, checked on the configuration with its defaults filled in:\n\n";
+    for (const std::string& doc : rule_docs_) out << "- " << markdown_text(doc) << "\n";
   }
   return out.str();
+}
+
+json Schema::json_schema() const {
+  json root = section_schema(*this, "");
+  root["$schema"] = "https://json-schema.org/draft/2020-12/schema";
+  root["title"] = title_;
+  std::string description = summary_;
+  if (!rule_docs_.empty()) {
+    description += std::string(description.empty() ? "" : " ") +
+                   "The stages also check rules across keys that this schema cannot express: ";
+    for (std::size_t i = 0; i < rule_docs_.size(); ++i)
+      description += (i ? "; " : "") + rule_docs_[i];
+    description += ".";
+  }
+  root["description"] = description;
+  return root;
 }
 
 json parse_json_text(std::string_view text, std::string_view source) {

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <string>
 
 namespace {
@@ -486,6 +487,165 @@ TEST(SchemaFacility, AllowedStringsAndDeclarationRules) {
   EXPECT_EQ(schema.suggest("box.sise"), "box.size");
   EXPECT_EQ(schema.suggest("mood"), "mode");
   EXPECT_EQ(schema.suggest("zzzzzzz"), std::nullopt);
+}
+
+// The node of a dotted key inside a JSON Schema made by Schema::json_schema().
+const json& schema_node(const json& schema, const std::string& dotted_key) {
+  const json* node = &schema;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t dot = dotted_key.find('.', start);
+    node = &node->at("properties").at(dotted_key.substr(start, dot - start));
+    if (dot == std::string::npos) return *node;
+    start = dot + 1;
+  }
+}
+
+TEST(ConfigJsonSchema, RangesTypesChoicesAndLengthsMirrorTheSchema) {
+  const json schema = pl::experiment_schema().json_schema();
+  EXPECT_EQ(schema["$schema"], "https://json-schema.org/draft/2020-12/schema");
+  EXPECT_EQ(schema["type"], "object");
+
+  const json& kn = schema_node(schema, "material.kn");
+  EXPECT_EQ(kn["type"], "number");
+  EXPECT_EQ(kn["exclusiveMinimum"], 0);
+  EXPECT_FALSE(kn.contains("minimum"));
+  EXPECT_EQ(kn["default"], 3.3e4);
+  EXPECT_NE(kn["description"].get<std::string>().find("(N/m)"), std::string::npos);
+  const json& beta_n = schema_node(schema, "material.beta_n");
+  EXPECT_EQ(beta_n["minimum"], 0);
+  EXPECT_EQ(beta_n["exclusiveMaximum"], 1);
+
+  const json& n_grains = schema_node(schema, "specimen.n_grains");
+  EXPECT_EQ(n_grains["type"], "integer");
+  EXPECT_EQ(n_grains["minimum"], 1);
+  EXPECT_EQ(n_grains["maximum"], 1000000000);
+  EXPECT_FALSE(n_grains.contains("default"));
+  // resolve() keeps integers in int64, so an unbounded integer key is bounded by it.
+  EXPECT_EQ(schema_node(schema, "numerics.seed")["maximum"],
+            std::numeric_limits<std::int64_t>::max());
+
+  EXPECT_EQ(schema_node(schema, "cyclic.rate_mode")["enum"], json::array({"fixed", "inertial"}));
+  const json& diameters = schema_node(schema, "specimen.diameters");
+  EXPECT_EQ(diameters["type"], "array");
+  EXPECT_EQ(diameters["minItems"], 3);
+  EXPECT_EQ(diameters["maxItems"], 3);
+  EXPECT_EQ(diameters["items"], json({{"type", "number"}, {"exclusiveMinimum", 0}}));
+  const json& strains = schema_node(schema, "branches.residual_strains");
+  EXPECT_FALSE(strains.contains("minItems"));
+  EXPECT_EQ(strains["items"]["minimum"], -1);
+  EXPECT_EQ(strains["items"]["maximum"], 1);
+}
+
+TEST(ConfigJsonSchema, RequiredListsIncludeSectionsThatHoldARequiredKey) {
+  const json schema = pl::experiment_schema().json_schema();
+  EXPECT_EQ(schema["required"],
+            json::array({"name", "material", "specimen", "cyclic", "monotonic"}));
+  EXPECT_EQ(schema_node(schema, "specimen")["required"], json::array({"n_grains"}));
+  EXPECT_EQ(schema_node(schema, "cyclic")["required"], json::array({"strain_rate"}));
+  EXPECT_FALSE(schema_node(schema, "material").contains("required"));
+  EXPECT_FALSE(schema_node(schema, "numerics").contains("required"));
+  EXPECT_EQ(schema_node(schema, "numerics")["default"], json::object());
+}
+
+TEST(ConfigJsonSchema, EverySectionRefusesUnknownKeys) {
+  const json schema = pl::experiment_schema().json_schema();
+  EXPECT_EQ(schema["additionalProperties"], false);
+  for (const pl::KeySpec& spec : pl::experiment_schema().keys()) {
+    const json& node = schema_node(schema, spec.key);
+    EXPECT_EQ(node["description"], spec.doc) << spec.key;
+    if (spec.type == pl::ValueType::object) {
+      EXPECT_EQ(node["type"], "object") << spec.key;
+      EXPECT_EQ(node["additionalProperties"], false) << spec.key;
+    } else {
+      EXPECT_FALSE(node.contains("properties")) << spec.key;
+    }
+  }
+}
+
+TEST(ConfigJsonSchema, DefaultsAreWhatResolveFillsIn) {
+  const json schema = pl::experiment_schema().json_schema();
+  const json resolved = pl::resolve(minimal_config());
+  std::size_t compared = 0;
+  for (const pl::KeySpec& spec : pl::experiment_schema().keys()) {
+    const json& node = schema_node(schema, spec.key);
+    if (!node.contains("default") || spec.type == pl::ValueType::object) continue;
+    EXPECT_EQ(node["default"], pl::value_at(resolved, spec.key)) << spec.key;
+    // The same JSON type too: an integer key's default is no 0.0.
+    EXPECT_EQ(node["default"].type(), pl::value_at(resolved, spec.key).type()) << spec.key;
+    ++compared;
+  }
+  EXPECT_GT(compared, 50u);
+}
+
+TEST(ConfigJsonSchema, DescriptionStatesTheRulesAcrossKeys) {
+  const std::string description = pl::experiment_schema().json_schema()["description"];
+  EXPECT_NE(description.find("SI units"), std::string::npos);
+  EXPECT_NE(description.find("rules across keys that this schema cannot express"),
+            std::string::npos);
+  for (const char* key : {"numerics.force_dt", "specimen.mass_fractions", "branches.names",
+                          "numerics.max_inertial_number"})
+    EXPECT_NE(description.find(key), std::string::npos) << key;
+}
+
+TEST(SchemaFacility, JsonSchemaOfStringArraysNestedSectionsAndIntegers) {
+  pl::Schema schema;
+  schema.describe("Solver", "settings of a solver");
+  schema.add("tags", pl::ValueType::string_array, "labels (text)")
+      .one_of({"a", "b"})
+      .elements(2)
+      .default_to(json::array({"a", "b"}));
+  schema.add("outer", pl::ValueType::object, "outer section");
+  schema.add("outer.inner", pl::ValueType::object, "inner section");
+  schema.add("outer.inner.count", pl::ValueType::integer, "count (count)")
+      .greater_than(-5)
+      .require();
+  const json out = schema.json_schema();
+  EXPECT_EQ(out["title"], "Solver");
+  EXPECT_EQ(out["description"], "settings of a solver");
+  EXPECT_EQ(out["properties"]["tags"]["items"],
+            json({{"type", "string"}, {"enum", json::array({"a", "b"})}}));
+  EXPECT_EQ(out["properties"]["tags"]["minItems"], 2);
+  EXPECT_EQ(out["required"], json::array({"outer"}));
+  const json& inner = schema_node(out, "outer.inner");
+  EXPECT_EQ(schema_node(out, "outer")["required"], json::array({"inner"}));
+  EXPECT_EQ(inner["required"], json::array({"count"}));
+  const json& count = schema_node(out, "outer.inner.count");
+  EXPECT_EQ(count["exclusiveMinimum"], -5);
+  EXPECT_FALSE(count.contains("minimum"));
+  EXPECT_EQ(count["maximum"], std::numeric_limits<std::int64_t>::max());
+  expect_error(
+      [&] {
+        schema.resolve(json{{"outer", json::object()}}, "s");
+      },
+      {"missing section 'outer.inner'"});
+}
+
+TEST(ConfigReference, TableReadsAsTypeMeaningDefaultRule) {
+  const std::string table = pl::experiment_schema().reference();
+  EXPECT_EQ(table.rfind("| key | type | meaning (unit) | default | rule |\n", 0), 0u);
+  EXPECT_NE(table.find("| `material.beta_n` | number | normal critical damping ratio "
+                       "(dimensionless) | `0.45` | in [0, 1) |\n"),
+            std::string::npos);
+  EXPECT_NE(table.find("| `specimen` | section | "), std::string::npos);
+  EXPECT_NE(table.find("| `specimen.n_grains` | integer | "), std::string::npos);
+  EXPECT_NE(table.find("| `specimen.diameters` | array of 3 numbers | the three grain diameters, "
+                       "small to large (m) | `[0.00014, 0.00018, 0.00023]` | > 0 |"),
+            std::string::npos);
+  EXPECT_NE(table.find("| `cyclic.rate_mode` | string | "), std::string::npos);
+  EXPECT_NE(table.find("| `\"fixed\"` | one of 'fixed', 'inertial' |"), std::string::npos);
+  // "<name>" would be an HTML tag to a Markdown renderer, and '|' would end the cell.
+  EXPECT_NE(table.find("runs/\\<name>/"), std::string::npos);
+  EXPECT_NE(table.find("\\|gamma_zx\\|"), std::string::npos);
+  // A section that holds a required key cannot be left out, so it reads as required.
+  for (const char* section : {"specimen", "cyclic", "monotonic"}) {
+    const std::size_t row = table.find(std::string("| `") + section + "` |");
+    ASSERT_NE(row, std::string::npos) << section;
+    const std::string line = table.substr(row, table.find('\n', row) - row);
+    EXPECT_NE(line.find("| required |"), std::string::npos) << line;
+  }
+  EXPECT_NE(table.find("\nRules across keys"), std::string::npos);
+  EXPECT_NE(table.find("\n- 'specimen.mass_fractions' sum to 1"), std::string::npos);
 }
 
 }  // namespace

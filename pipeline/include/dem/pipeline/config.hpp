@@ -66,7 +66,10 @@ class Schema {
   // keys are kept in an order where sections come before their members. Throws
   // std::logic_error on a duplicate or an undeclared parent (a programming error).
   KeySpec& add(std::string dotted_key, ValueType type, std::string doc);
-  void add_rule(CrossRule rule);
+  // doc states the rule in one line, naming its keys, for reference() and json_schema().
+  void add_rule(std::string doc, CrossRule rule);
+  // The title and one-line summary of the configuration, for json_schema().
+  void describe(std::string title, std::string summary);
 
   const KeySpec* find(std::string_view dotted_key) const;
   const std::deque<KeySpec>& keys() const { return keys_; }
@@ -85,13 +88,26 @@ class Schema {
   nlohmann::json check(const KeySpec& spec, const nlohmann::json& value,
                        std::string_view source) const;
 
-  // Markdown table of every key: key, type, default, rule, doc (for the README and --help).
+  // True for a key resolve() refuses to do without: a required key, or a section that holds
+  // one at any depth (a missing section would leave that key missing).
+  bool needed(const KeySpec& spec) const;
+
+  // Markdown reference for users: a table of every key (key, type, meaning with its unit,
+  // default, rule), then the rules across keys as a list.
   std::string reference() const;
+
+  // JSON Schema (draft 2020-12) of the same keys, for editors and validators: nested objects
+  // that refuse unknown members, required lists, types, ranges, choices, array lengths,
+  // defaults as resolve() fills them in. The rules across keys are beyond JSON Schema; the
+  // top-level description states them.
+  nlohmann::json json_schema() const;
 
  private:
   std::deque<KeySpec> keys_;  // deque: references handed out by add() stay valid
   std::map<std::string, std::size_t, std::less<>> index_;
   std::vector<CrossRule> rules_;
+  std::vector<std::string> rule_docs_;
+  std::string title_ = "Configuration", summary_;
 };
 
 // Deeper nesting than this is refused before parsing: the schema needs three levels, and
