@@ -4,7 +4,7 @@
 Runs dem-bench on both shared packings with 1 and 2 threads, then the feature table (what each
 part of the contact law and the energy ledger costs) and the Verlet skin sweep (listed pairs and
 rebuilds against time) on the larger packing with 1 thread.
-Writes bench/results.json and replaces the table between the markers in README.md.
+Writes bench/results.json and replaces the table between the markers in docs/performance.md.
 Timings need a quiet machine: the suite prints the load average it started with. The throughput
 runs are interleaved (round r runs every packing and thread count once), so that a host whose
 speed drifts during the suite slows all of them alike, and each round starts with dem-host-check,
@@ -146,6 +146,15 @@ def write_atomically(path, text):
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-")
     with os.fdopen(fd, "w") as f:
         f.write(text)
+    # mkstemp creates the file readable by its owner only: keep the mode of the file replaced
+    # (or the usual one for a new file).
+    try:
+        mode = os.stat(path).st_mode & 0o777
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        mode = 0o666 & ~umask
+    os.chmod(tmp, mode)
     os.replace(tmp, path)
 
 
@@ -159,7 +168,8 @@ def main():
     ap.add_argument("--rounds", type=int, default=5,
                     help="interleaved rounds of the throughput runs (1 and 2 threads)")
     ap.add_argument("--out", default="bench/results.json")
-    ap.add_argument("--readme", default="README.md")
+    ap.add_argument("--doc", "--readme", dest="doc", default="docs/performance.md",
+                    help="Markdown file whose table between the bench-table markers is replaced")
     args = ap.parse_args()
     load = os.getloadavg()[0]
     print("bench: load average %.2f at the start (timings need a quiet machine)" % load,
@@ -185,14 +195,19 @@ def main():
     write_atomically(args.out, json.dumps(results, indent=2) + "\n")
     text = table(results)
     print(text)
-    if os.path.exists(args.readme):
-        readme = open(args.readme).read()
-        if BEGIN in readme and END in readme:
-            head, rest = readme.split(BEGIN, 1)
+    if os.path.exists(args.doc):
+        doc = open(args.doc).read()
+        if BEGIN in doc and END in doc:
+            head, rest = doc.split(BEGIN, 1)
             _, tail = rest.split(END, 1)
-            write_atomically(args.readme, head + BEGIN + "\n" + text + "\n" + END + tail)
-            print("bench: table written to %s, figures to %s" % (args.readme, args.out),
+            write_atomically(args.doc, head + BEGIN + "\n" + text + "\n" + END + tail)
+            print("bench: table written to %s, figures to %s" % (args.doc, args.out),
                   file=sys.stderr)
+        else:
+            print("bench: %s has no %s ... %s markers; table not written there" %
+                  (args.doc, BEGIN, END), file=sys.stderr)
+    else:
+        print("bench: %s not found; table not written there" % args.doc, file=sys.stderr)
 
 
 if __name__ == "__main__":

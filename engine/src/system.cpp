@@ -561,8 +561,9 @@ void System::plan_thread_shares(int threads) {
   const std::vector<double>& measured = thread_speeds.speeds();
   // Until the threads are measured, and while their speeds are within 10 % of each other, the
   // chunks follow the blocks: a chunk moved to the other thread costs that thread more than it
-  // cost its own (session 7: chunks moved by the threads' arrival at the barrier, on even
-  // cores, ran at 14.9 ns against 14.2).
+  // cost its own, since its pairs' history and far ends move to the other core's cache (on even
+  // cores, chunks moved by the threads' arrival at the barrier ran N20000 on two threads at
+  // 14.9 ns per contact-step against 14.2; docs/performance.md).
   const bool uneven =
       thread_speeds.measured() && *std::min_element(measured.begin(), measured.end()) < 0.9;
   const std::vector<double>& speed = fixed ? fixed_thread_speeds : uneven ? measured : even;

@@ -48,9 +48,9 @@ double expected_makespan(const StepWork& work, const std::vector<ThreadShare>& s
 // Each thread's speed in pairs per second, from what it did before the step's barrier: the
 // median over a window of steps, smoothed from window to window. The median, because a vCPU
 // that the host takes away for a few milliseconds stalls only some steps, and the other thread
-// waits for those whatever its share (with a competing process on one CPU, shares by the mean
-// ran 8-18 % slower than even ones, by the median 2 %, README session 10); a core slower at
-// every step gets fewer pairs.
+// waits for those whatever its share (measured with a competing process on one CPU: shares by
+// the mean ran 8-18 % slower than even ones, by the median 2 %; docs/performance.md); a core
+// slower at every step gets fewer pairs.
 class ThreadSpeeds {
  public:
   // Threads start even and unmeasured.
