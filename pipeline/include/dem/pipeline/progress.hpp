@@ -26,7 +26,7 @@ std::string format_duration(double seconds);
 // too small or too recent to extrapolate from: a servo stage reports a few tenths of a percent
 // in its first second, which would extrapolate to hundreds of hours.
 inline constexpr double kEtaMinFraction = 0.02;
-inline constexpr double kEtaMinElapsedSeconds = 10.0;
+inline constexpr double kEtaMinElapsedSeconds = 2.0;
 std::optional<double> eta_seconds(double elapsed_s, double fraction);
 
 }  // namespace dem::pipeline
