@@ -3,6 +3,9 @@
 // homogeneous isotropic compression with the generation friction until e reaches the target
 // (generation_target 'void_ratio') or the packing jams and carries generation_pressure
 // ('pressure': e then follows from the generation friction, the paper's calibration knob).
+// With specimen.friction_onset_void_ratio the gas is frictionless down to that void ratio and
+// the generation friction acts from there on: the onset then sets the density at which the
+// frictional network forms, the friction how many contacts it forms with.
 // The void-ratio mode then relaxes at constant volume; the pressure mode ends in equilibrium.
 // --from-csv imports a fully periodic packing instead.
 #include <algorithm>
@@ -181,6 +184,7 @@ void generate(StageRun& run) {
   const double pebble_d = number_at(c, "specimen.wall_pebble_diameter");
   const double p_cap = number_at(c, "specimen.generation_pressure");
   const bool to_pressure = string_at(c, "specimen.generation_target") == "pressure";
+  const double e_friction_onset = number_at(c, "specimen.friction_onset_void_ratio");
   SplitMix64 rng{static_cast<uint64_t>(integer_at(c, "numerics.seed"))};
 
   const std::vector<size_t> counts = class_counts(n, d, f);
@@ -238,24 +242,43 @@ void generate(StageRun& run) {
   s.numerics.skin = number_at(c, "numerics.skin_fraction") * mean_grain_diameter(s.particles);
   s.numerics.dt = number_at(c, "numerics.dt_factor") * critical_time_step(s);
   s.initialize();
+  // The time step above is the frictional network's; a frictionless gas is stable at it too.
+  const Material generation_material = s.material;
+  bool frictionless = e_friction_onset > 0.0;
+  if (frictionless) s.material.mu = s.material.mu_r = 0.0;
 
   LoadingLoop loop(run, "specimen", 0.0);
   // Compress homogeneously at the quasi-static rate for the generation pressure.
   const double rate = loop.quasi_static_rate(p_cap);
   const double grain_volume = s.grain_volume();
-  set_rates(s, BoundaryRates{Vec3::Constant(-rate), 0.0}, true);
+  const double frictionless_rate = rate * number_at(c, "specimen.frictionless_rate_factor");
+  set_rates(s, BoundaryRates{Vec3::Constant(-(frictionless ? frictionless_rate : rate)), 0.0},
+            true);
   const double e_start = s.volume() / grain_volume - 1;
   // Denser than any random packing of spheres: a compression that gets here never jammed.
   const double e_never_jammed = 0.35;
   bool compressing = true;
   while (compressing) {
-    loop.compute_forces();
     const double e = s.volume() / grain_volume - 1;
+    if (frictionless && e <= e_friction_onset) {
+      s.material = generation_material;
+      frictionless = false;
+      if (frictionless_rate != rate) set_rates(s, BoundaryRates{Vec3::Constant(-rate), 0.0}, true);
+    }
+    loop.compute_forces();
     // In the pressure mode the stress is read often: the first p' >= p_cap hands over to the
     // servo before the compression overshoots.
     const bool read_stress = loop.steps() % (to_pressure ? 20 : 200) == 0;
     const double p = read_stress ? stress_state(s).p : 0.0;
-    if (to_pressure ? read_stress && p >= p_cap : e <= e_target) {
+    // A frictionless gas's collisions may carry many times p_cap when it is compressed fast;
+    // only one compressed past its jamming point carries a thousand times.
+    if (frictionless && p > 1000 * p_cap)
+      throw std::runtime_error(
+          "the frictionless gas jammed at e = " + std::to_string(e) +
+          ", above specimen.friction_onset_void_ratio = " + std::to_string(e_friction_onset) +
+          " (p' = " + std::to_string(p) +
+          " Pa > 1000 x specimen.generation_pressure): raise the onset void ratio");
+    if (to_pressure ? read_stress && !frictionless && p >= p_cap : e <= e_target) {
       if (!to_pressure) loop.sample();
       set_rates(s, BoundaryRates{}, true);
       compressing = false;
@@ -300,6 +323,7 @@ void generate(StageRun& run) {
                  {"class_counts", counts},
                  {"generation_target", to_pressure ? "pressure" : "void_ratio"},
                  {"void_ratio_target", e_target},
+                 {"friction_onset_void_ratio", e_friction_onset},
                  {"width_m", s.cell.lengths.x()},
                  {"height_m", walls ? s.walls.gap() : s.cell.lengths.z()},
                  {"void_ratio", m.void_ratio},

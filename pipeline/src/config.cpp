@@ -638,6 +638,20 @@ Schema build_experiment_schema() {
         "rolling friction while the specimen is generated (dimensionless)")
       .at_least(0)
       .default_to(0.0);
+  s.add("specimen.friction_onset_void_ratio", ValueType::number,
+        "void ratio down to which the gas is compressed without friction (mu = mu_r = 0); "
+        "generation_mu and generation_mu_r act from there on, so that this key sets the "
+        "density at which the frictional network forms and generation_mu how it forms; 0: "
+        "friction from the start (dimensionless)")
+      .at_least(0)
+      .default_to(0.0);
+  s.add("specimen.frictionless_rate_factor", ValueType::number,
+        "factor on the compression rate while the gas is frictionless (above "
+        "friction_onset_void_ratio): an unjammed frictionless gas's structure follows its "
+        "density, not the rate it was compressed at (dimensionless)")
+      .greater_than(0)
+      .at_most(100)
+      .default_to(1.0);
   s.add("specimen.relax_steps", ValueType::integer,
         "time steps of constant-volume relaxation after the compression of generation_target "
         "'void_ratio' (count)")

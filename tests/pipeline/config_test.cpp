@@ -408,6 +408,7 @@ json full_config() {
     "specimen": {"n_grains": 2000, "diameters": [1e-4, 2e-4, 3e-4],
                  "mass_fractions": [0.25, 0.25, 0.5], "void_ratio": 0.8, "aspect": 2.0,
                  "generation_mu": 0.1, "generation_mu_r": 0.05, "generation_pressure": 1e4,
+                 "friction_onset_void_ratio": 0.9, "frictionless_rate_factor": 4.0,
                  "generation_target": "pressure", "relax_steps": 20000,
                  "wall_pebble_diameter": 2e-4, "walls": false},
     "consolidation": {"p_target": 2e5, "tolerance": 1e-2, "max_strain_rate": 0.5, "gain": 0.5,

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -29,8 +30,8 @@ constexpr double generation_pressure = 5e3;  // Pa
 constexpr double servo_tolerance = 5e-3;     // consolidation.tolerance's default
 
 // A fully periodic specimen (no walls, whose contacts would not count as grain contacts),
-// generated at friction mu.
-Measurements generate(const test::ScratchDir& dir, double mu) {
+// generated at friction mu, from friction_onset_e on (0: from the start).
+Measurements generate(const test::ScratchDir& dir, double mu, double friction_onset_e = 0.0) {
   const json config = {
       {"name", "generation"},
       {"material", json::object()},
@@ -40,12 +41,13 @@ Measurements generate(const test::ScratchDir& dir, double mu) {
         {"walls", false},
         {"generation_target", "pressure"},
         {"generation_pressure", generation_pressure},
-        {"generation_mu", mu}}},
+        {"generation_mu", mu},
+        {"friction_onset_void_ratio", friction_onset_e}}},
       // A looser equilibrium than a consolidation's, which is not what is tested here.
       {"consolidation", {{"unbalanced_ratio", 1e-3}, {"hold_steps", 500}}},
       {"cyclic", {{"strain_rate", 5.0}}},
       {"monotonic", {{"strain_rate", 5.0}}}};
-  const std::string name = "mu" + std::to_string(mu);
+  const std::string name = "mu" + std::to_string(mu) + "_onset" + std::to_string(friction_onset_e);
   std::ofstream(dir.file(name + ".json")) << config.dump(2);
   const std::string out = dir.file(name + ".h5");
   const auto result =
@@ -74,6 +76,51 @@ TEST(SpecimenGeneration, FrictionLoosensThePackingAndLowersItsCoordination) {
   EXPECT_GT(frictional.mechanical_coordination, 4.0);
   EXPECT_LT(frictional.mechanical_coordination, frictionless.mechanical_coordination - 0.5);
   EXPECT_LT(frictionless.mechanical_coordination, 6.5);
+}
+
+// A frictionless gas compressed to e_s, denser than the frictional packing's jamming point but
+// looser than the frictionless one's, is unjammed there; with friction switched on it jams at
+// or below e_s, as a frictional packing: the onset sets the density, the friction the network.
+TEST(SpecimenGeneration, FrictionOnsetVoidRatioSetsTheDensityOfAFrictionalPacking) {
+  test::ScratchDir dir;
+  const Measurements frictionless = generate(dir, 0.0);
+  const Measurements frictional = generate(dir, 0.5);
+  const double onset =
+      frictional.void_ratio - 0.25 * (frictional.void_ratio - frictionless.void_ratio);
+  const Measurements late = generate(dir, 0.5, onset);
+  std::printf("[ info ] e: mu 0 %.4f, mu 0.5 %.4f, onset %.4f -> %.4f (Z_m %.2f)\n",
+              frictionless.void_ratio, frictional.void_ratio, onset, late.void_ratio,
+              late.mechanical_coordination);
+  EXPECT_NEAR(late.p, generation_pressure, 2 * servo_tolerance * generation_pressure);
+  // Jamming only compresses further; 0.005 for the servo's last adjustments.
+  EXPECT_LT(late.void_ratio, onset + 0.005);
+  EXPECT_GT(late.void_ratio, frictionless.void_ratio);
+  // Between the frictional and the frictionless isostatic limits.
+  EXPECT_GT(late.mechanical_coordination, 4.0);
+  EXPECT_LT(late.mechanical_coordination, frictionless.mechanical_coordination);
+}
+
+TEST(SpecimenGeneration, AFrictionlessGasThatJamsAboveTheOnsetIsAnError) {
+  test::ScratchDir dir;
+  // A frictionless gas jams near e 0.6; an onset at 0.4 is never reached.
+  const json config = {{"name", "onset"},
+                       {"material", json::object()},
+                       {"numerics", {{"max_inertial_number", 0.01}, {"threads", 1}}},
+                       {"specimen",
+                        {{"n_grains", 80},
+                         {"walls", false},
+                         {"generation_target", "pressure"},
+                         {"generation_mu", 0.5},
+                         {"friction_onset_void_ratio", 0.4}}},
+                       {"cyclic", {{"strain_rate", 5.0}}},
+                       {"monotonic", {{"strain_rate", 5.0}}}};
+  std::ofstream(dir.file("onset.json")) << config.dump(2);
+  const auto result = run_command(tool("dem-specimen") + " --config " + dir.file("onset.json") +
+                                      " --out " + dir.file("onset.h5"),
+                                  dir.path().string());
+  EXPECT_EQ(result.status, 1);
+  EXPECT_NE(result.err.find("raise the onset void ratio"), std::string::npos) << result.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("onset.h5")));
 }
 
 }  // namespace
