@@ -11,7 +11,8 @@ RUNS ?= runs
 BIN := $(BUILD)/bin
 
 .PHONY: all help deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds \
-  rate-check liquefaction-check clean format quick paper run-experiment docs-reference
+  rate-check liquefaction-check clean format quick paper run-experiment docs-reference sweep \
+  calibrate
 
 all: quick ## the default: install missing packages, build, run the quick study with figures
 
@@ -134,6 +135,23 @@ seeds: build ## the DAG of EXP once per seed in SEEDS, and the anisotropy spread
 	done
 	$(PYTHON) analysis/seed_spread.py --runs $(SEED_RUNS) $(foreach s,$(SEEDS),$(RUNS)/$(EXP)-seed$(s)) \
 	  --out $(RUNS)/$(EXP)-seeds.md
+
+# Parameter sweeps: every combination of a sweep file's values is a branch of one DAG, and a
+# stage whose inputs several branches share runs once (scripts/sweep.py). Results and the
+# summary table go to $(RUNS)/<sweep file's stem>/; make -j N runs N stages side by side.
+SWEEP ?=
+SWEEP_NAME = $(basename $(notdir $(SWEEP)))
+sweep: build ## SWEEP=<file>: the sweep's branches and its summary table (runs/<stem>/)
+	@test -n "$(SWEEP)" || { echo "make sweep: name the sweep file, SWEEP=<file>" >&2; exit 2; }
+	$(PYTHON) scripts/sweep.py makefile $(SWEEP) --runs $(RUNS) --bin $(BIN) \
+	  --experiments $(EXPERIMENTS)
+	$(MAKE) --no-print-directory -f $(RUNS)/$(SWEEP_NAME)/sweep.mk sweep-targets
+	$(PYTHON) scripts/sweep.py summary $(SWEEP) --runs $(RUNS) --bin $(BIN)
+
+# The generation's two knobs scanned for EXP: specimen, consolidation and cyclic shear per
+# point, the table and figure in $(RUNS)/<EXP>-calibration/ (experiments/paper.calibration.md).
+calibrate: build ## scan the generation knobs of <EXP> (experiments/sweeps/<EXP>-calibration.json)
+	$(MAKE) --no-print-directory sweep SWEEP=$(EXPERIMENTS)/sweeps/$(EXP)-calibration.json
 
 # Publish a finished run's outcome (report, Figures 3-9, series, roses, event records, state
 # hashes; not the checkpoints) into REPRO_OUT: make reproduction [REPRO_EXP=paper].

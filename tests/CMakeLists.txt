@@ -66,6 +66,9 @@ set_tests_properties(analysis.report_helpers PROPERTIES LABELS analysis)
 add_test(NAME analysis.experiment_stamps
          COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/experiment_stamps_test.py)
 set_tests_properties(analysis.experiment_stamps PROPERTIES LABELS analysis)
+add_test(NAME analysis.sweep
+         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/sweep_test.py)
+set_tests_properties(analysis.sweep PROPERTIES LABELS analysis)
 # The XDMF sidecar as a real reader (meshio) sees it, against dem-inspect's contact counts. It
 # runs the stage binaries, which `make test` builds before ctest starts.
 add_test(NAME analysis.xdmf_contacts

@@ -1,0 +1,116 @@
+"""scripts/sweep.py: a sweep's branches, the stages they share, the make fragment and the
+refusals of bad sweep files. Runs no stage: make -n reads the fragment against stand-in
+binaries."""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+SOURCE = os.path.abspath(os.path.join(HERE, "..", ".."))
+sys.path.insert(0, os.path.join(SOURCE, "scripts"))
+import sweep  # noqa: E402
+
+
+def write(path, content):
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(content if isinstance(content, str) else json.dumps(content))
+    return path
+
+
+class SweepTest(unittest.TestCase):
+    def setUp(self):
+        self.scratch = tempfile.TemporaryDirectory()
+        self.root = self.scratch.name
+        self.bin = os.path.join(self.root, "bin")
+        for tool in ("dem-specimen", "dem-consolidate", "dem-cyclic"):
+            write(os.path.join(self.bin, tool), "")
+        self.experiments = os.path.join(SOURCE, "experiments")
+        self.runs = os.path.join(self.root, "runs")
+
+    def tearDown(self):
+        self.scratch.cleanup()
+
+    def sweep_file(self, content, name="study"):
+        return write(os.path.join(self.root, name + ".json"), content)
+
+    def test_specimens_are_shared_by_the_branches_that_differ_only_later(self):
+        path = self.sweep_file({
+            "experiment": "tiny",
+            "grid": {"numerics.seed": [1, 2, 3], "cyclic.csr": [0.15, 0.25]},
+            "set": {"cyclic.stop_at_liquefaction": True}})
+        loaded = sweep.load_sweep(path)
+        self.assertEqual(len(sweep.points(loaded)), 6)
+        makefile = sweep.write_makefile(loaded, self.runs, self.bin, self.experiments)
+        with open(makefile, encoding="utf-8") as f:
+            text = f.read()
+        rules = [line.split(":")[0] for line in text.splitlines()
+                 if line.endswith(".h5") is False and ".h5:" in line]
+        specimens = [r for r in rules if r.endswith("specimen.h5")]
+        consolidations = [r for r in rules if r.endswith("consolidated.h5")]
+        cyclic = [r for r in rules if r.endswith("/a.h5")]
+        # seeds are read by every stage, so they name the specimen's folder; the CSR only
+        # names the cyclic stage's.
+        self.assertEqual((len(specimens), len(consolidations), len(cyclic)), (3, 3, 6))
+        self.assertIn("seed_2", specimens[1])
+        self.assertTrue(all("csr" not in r for r in specimens + consolidations))
+        # Every override reaches the stages that read its section, and only those.
+        self.assertIn("--set cyclic.csr=0.15", text)
+        commands = [line for line in text.splitlines() if line.startswith("\t")]
+        for command in commands:
+            if "dem-specimen" in command:
+                self.assertNotIn("cyclic.", command)
+            self.assertIn("--set numerics.seed=", command)
+        dry = subprocess.run(["make", "-n", "-f", makefile, "sweep-targets"], capture_output=True,
+                             text=True, cwd=self.root)
+        self.assertEqual(dry.returncode, 0, dry.stderr)
+        self.assertEqual(dry.stdout.count("dem-specimen"), 3)
+        self.assertEqual(dry.stdout.count("dem-cyclic"), 6)
+
+    def test_a_changed_section_restamps_only_its_stages(self):
+        path = self.sweep_file({"experiment": "tiny", "grid": {"cyclic.csr": [0.2]}})
+        loaded = sweep.load_sweep(path)
+        sweep.write_makefile(loaded, self.runs, self.bin, self.experiments)
+        folder = os.path.join(self.runs, "study")
+        stamps = {name: os.path.getmtime(os.path.join(dirpath, name))
+                  for dirpath, _, names in os.walk(folder) for name in names
+                  if name.endswith(".overrides.json")}
+        self.assertEqual(set(stamps), {"specimen.overrides.json", "consolidated.overrides.json",
+                                       "a.overrides.json"})
+        os.utime(os.path.join(folder, "specimen.overrides.json"), (1, 1))
+        sweep.write_makefile(loaded, self.runs, self.bin, self.experiments)
+        self.assertEqual(os.path.getmtime(os.path.join(folder, "specimen.overrides.json")), 1)
+
+    def test_folder_names_are_safe_for_make(self):
+        name = sweep.slug([("branches.residual_strains", [-0.03, 0.02]), ("cyclic.rate_mode",
+                                                                          "inertial")])
+        for character in "=:, \"[]$#":
+            self.assertNotIn(character, name)
+        self.assertIn("rate_mode_inertial", name)
+
+    def test_bad_sweep_files_are_refused_with_one_line(self):
+        cases = [
+            ({"experiment": "tiny"}, "grid"),
+            ({"experiment": "tiny", "grid": {"csr": [1]}}, "dotted key"),
+            ({"experiment": "tiny", "grid": {"cyclic.csr": []}}, "non-empty list"),
+            ({"experiment": "tiny", "grid": {"cyclic.csr": [1]}, "extra": 1}, "unknown key"),
+            ({"experiment": "tiny", "grid": {"cyclic.csr": [1]}, "stages": ["a"]}, "stages"),
+            ("{not json", "study.json"),
+        ]
+        for content, reason in cases:
+            with self.subTest(content=content):
+                path = self.sweep_file(content)
+                result = subprocess.run([sys.executable, os.path.join(SOURCE, "scripts",
+                                                                      "sweep.py"),
+                                         "makefile", path, "--runs", self.runs],
+                                        capture_output=True, text=True)
+                self.assertEqual(result.returncode, 1)
+                self.assertIn(reason, result.stderr)
+                self.assertEqual(len(result.stderr.strip().splitlines()), 1, result.stderr)
+
+
+if __name__ == "__main__":
+    unittest.main()
