@@ -7,6 +7,7 @@ A sweep file (JSON):
       "experiment": "paper",                  base experiment, experiments/<name>.json
       "description": "...",                   one line for the summary (optional)
       "grid": {"specimen.generation_mu": [0.2, 0.36], "specimen.friction_onset_void_ratio": [0.75]},
+      "points": [{"specimen.generation_mu": 0.25}],   single branches besides the grid (optional)
       "set": {"cyclic.cycles": 10},           overrides of every branch (optional)
       "stages": ["specimen", "consolidated", "a"],   the chain each branch runs (optional)
       "choose": {...}                         acceptance criteria of a calibration (optional)
@@ -58,20 +59,26 @@ def load_sweep(path):
         raise SweepError(f"{path}: {e}")
     if not isinstance(sweep, dict):
         raise SweepError(f"{path}: expected a JSON object")
-    known = {"experiment", "description", "grid", "set", "stages", "choose"}
+    known = {"experiment", "description", "grid", "points", "set", "stages", "choose"}
     unknown = sorted(set(sweep) - known)
     if unknown:
         raise SweepError(f"{path}: unknown key(s) {', '.join(unknown)}")
     if not isinstance(sweep.get("experiment"), str):
         raise SweepError(f"{path}: 'experiment' must name an experiment (text)")
-    grid = sweep.get("grid")
-    if not isinstance(grid, dict) or not grid:
-        raise SweepError(f"{path}: 'grid' must map dotted keys to lists of values")
+    grid = sweep.get("grid", {})
+    listed = sweep.get("points", [])
+    if not isinstance(grid, dict) or not isinstance(listed, list) or not (grid or listed):
+        raise SweepError(f"{path}: 'grid' must map dotted keys to lists of values, or 'points' "
+                         "list objects of dotted keys")
     for key, values in grid.items():
-        if "." not in key or key.split(".")[0] not in sections_read():
-            raise SweepError(f"{path}: grid key '{key}' is not a dotted key of a section")
+        check_key(path, "grid", key)
         if not isinstance(values, list) or not values:
             raise SweepError(f"{path}: grid key '{key}' needs a non-empty list of values")
+    for point in listed:
+        if not isinstance(point, dict) or not point:
+            raise SweepError(f"{path}: every entry of 'points' must be an object of dotted keys")
+        for key in point:
+            check_key(path, "points", key)
     fixed = sweep.get("set", {})
     if not isinstance(fixed, dict):
         raise SweepError(f"{path}: 'set' must map dotted keys to values")
@@ -84,15 +91,31 @@ def load_sweep(path):
     return sweep
 
 
+def check_key(path, where, key):
+    if "." not in key or key.split(".")[0] not in sections_read():
+        raise SweepError(f"{path}: {where} key '{key}' is not a dotted key of a section")
+
+
 def sections_read():
     return {section for group in GROUPS.values() for section in group}
 
 
 def points(sweep):
-    """Every combination of the grid, as an ordered list of (key, value) overrides."""
-    keys = list(sweep["grid"])
-    return [list(zip(keys, combination))
-            for combination in itertools.product(*(sweep["grid"][k] for k in keys))]
+    """The listed points, then every combination of the grid, each as an ordered list of
+    (key, value) overrides."""
+    grid = sweep.get("grid", {})
+    keys = list(grid)
+    combinations = [list(zip(keys, values))
+                    for values in itertools.product(*(grid[k] for k in keys))] if grid else []
+    return [list(point.items()) for point in sweep.get("points", [])] + combinations
+
+
+def point_keys(sweep):
+    """The dotted keys that vary, in the order they first appear."""
+    keys = []
+    for point in points(sweep):
+        keys += [k for k, _ in point if k not in keys]
+    return keys
 
 
 def value_text(value):
@@ -217,7 +240,7 @@ def within(value, bounds):
 def summarize(sweep, runs, bin_dir):
     name = sweep["name"]
     root = os.path.join(runs, name)
-    keys = list(sweep["grid"])
+    keys = point_keys(sweep)
     rows = []
     for point in points(sweep):
         plan = {step["stage"]: step for step in stage_plan(sweep, point)}
@@ -247,7 +270,11 @@ def summarize(sweep, runs, bin_dir):
                 row["N_L_cycles"] = half / 2.0 if half is not None and half >= 0 else None
                 residual = summary.get("residual_strain")
                 row["gamma_a_percent"] = 100.0 * residual if residual is not None else None
-                row["a_at_strain_cap"] = summary.get("final_unloading_stopped_at_strain_limit")
+                # [a] is set by the cap when the last reversal or the final unloading was.
+                reversals = summary.get("reversals") or [{}]
+                row["a_at_strain_cap"] = bool(
+                    summary.get("final_unloading_stopped_at_strain_limit")
+                    or reversals[-1].get("strain_limited"))
                 row["strain_limited_half_cycles"] = summary.get("strain_limited_half_cycles")
         row["stage_wall_s"] = round(wall, 1)
         rows.append(row)

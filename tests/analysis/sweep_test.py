@@ -70,6 +70,23 @@ class SweepTest(unittest.TestCase):
         self.assertEqual(dry.stdout.count("dem-specimen"), 3)
         self.assertEqual(dry.stdout.count("dem-cyclic"), 6)
 
+    def test_listed_points_join_the_grid_and_share_its_stages(self):
+        path = self.sweep_file({
+            "experiment": "tiny",
+            "grid": {"specimen.generation_mu": [0.1, 0.2]},
+            "points": [{"specimen.generation_mu": 0.2}, {"specimen.generation_mu": 0.3,
+                                                          "cyclic.csr": 0.3}]})
+        loaded = sweep.load_sweep(path)
+        self.assertEqual(len(sweep.points(loaded)), 4)
+        self.assertEqual(sweep.point_keys(loaded), ["specimen.generation_mu", "cyclic.csr"])
+        makefile = sweep.write_makefile(loaded, self.runs, self.bin, self.experiments)
+        dry = subprocess.run(["make", "-n", "-f", makefile, "sweep-targets"], capture_output=True,
+                             text=True, cwd=self.root)
+        self.assertEqual(dry.returncode, 0, dry.stderr)
+        # 0.2 is listed and in the grid: one specimen for both.
+        self.assertEqual(dry.stdout.count("dem-specimen"), 3)
+        self.assertEqual(dry.stdout.count("dem-cyclic"), 3)
+
     def test_a_changed_section_restamps_only_its_stages(self):
         path = self.sweep_file({"experiment": "tiny", "grid": {"cyclic.csr": [0.2]}})
         loaded = sweep.load_sweep(path)
