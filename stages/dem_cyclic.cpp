@@ -26,7 +26,16 @@ void cyclic(StageRun& run) {
   const ShearRateControl rate = shear_rate_control(run.config, "cyclic");
   const bool stop_at_liquefaction = flag_at(run.config, "cyclic.stop_at_liquefaction");
   const double max_strain = number_at(run.config, "cyclic.max_strain");
+  const int64_t samples_per_cycle = integer_at(run.config, "cyclic.samples_per_cycle");
   const double amplitude = csr * p0;
+  // A cycle's path is 4 amplitudes of tau while the specimen is stiff, up to 4 max_strain of
+  // gamma once it flows: a sample per share of either resolves both (paper Figs. 3-6). The
+  // shares are a third of the path per samples_per_cycle, not a quarter, so that the checks
+  // every 10 steps, which overshoot a share, still leave at least samples_per_cycle.
+  const double tau_per_sample =
+      samples_per_cycle > 0 ? 3 * amplitude / samples_per_cycle : HUGE_VAL;
+  const double strain_per_sample =
+      samples_per_cycle > 0 ? 3 * max_strain / samples_per_cycle : HUGE_VAL;
   const double reference = ctl.value("strain_reference_m", shear_displacement(s));
   LoadingLoop loop(run, "cyclic", reference);
   // The inertial mode's target is checked against the limit with the configuration.
@@ -88,6 +97,12 @@ void cyclic(StageRun& run) {
         const double new_rate = loop.controlled_shear_rate(rate, loop.last().p);
         set_rates(s, BoundaryRates{Vec3::Zero(), direction * new_rate}, true);
       }
+      // Sampling measures and never changes the state, so the extra samples keep every bit;
+      // a step that reversed or stopped has its sample already.
+      if (!loop.sampled_this_step() &&
+          (std::abs(st.tau - loop.last().tau) >= tau_per_sample ||
+           std::abs(gamma - loop.last_sample_strain()) >= strain_per_sample))
+        loop.sample();
       char detail[200];
       std::snprintf(detail, sizeof detail,
                     "cycle %lld/%lld  gamma=%+.3f%%  p'=%.2f kPa  tau=%+.2f kPa",

@@ -702,6 +702,14 @@ Schema build_experiment_schema() {
         "double-amplitude limit of a laboratory test (fraction)")
       .greater_than(0)
       .default_to(0.2);
+  s.add("cyclic.samples_per_cycle", ValueType::integer,
+        "extra samples, besides every numerics.sample_interval steps: one whenever tau has "
+        "changed by 3 CSR p0 / samples_per_cycle or gamma_zx by 3 max_strain / "
+        "samples_per_cycle since the last sample, so that a cycle has at least this many "
+        "samples whether the specimen is stiff or flows; 0: none (count)")
+      .at_least(0)
+      .at_most(100000)
+      .default_to(0);
   s.add("cyclic.stop_at_liquefaction", ValueType::boolean,
         "end the stage at initial liquefaction, the first check with p' < 0.05 p0, instead of "
         "after the cycles (true or false)")

@@ -63,6 +63,7 @@ const dem::Measurements& LoadingLoop::sample() {
   SampleContext c;
   c.strain_zx = strain();
   c.shear_rate = rates.shear;
+  last_sample_strain_ = c.strain_zx;
   const dem::Measurements& m = recorder_.record(run_.system, c);
   // The inertial number needs p, known only after measuring: fill it in afterwards.
   const double shear_like = std::max(std::abs(rates.shear), rates.normal.cwiseAbs().maxCoeff());

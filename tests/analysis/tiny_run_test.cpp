@@ -6,6 +6,8 @@
 // be shared between tests.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -121,8 +123,34 @@ TEST(TinyRun, TablesFiguresAndReportOfAPartialStudy) {
   EXPECT_GT(neg["a_xz"].get<double>(), 0.0);
   EXPECT_LT(neg["fourier"]["theta_a_deg"].get<double>(), 90.0);
 
+  // cyclic.samples_per_cycle adds samples by the changes of tau and gamma: at least that many
+  // over the cycle, and, since sampling only measures, the very same final state.
+  stage(tool("dem-cyclic") + stage_options + "--in " + run + "/consolidated.h5 --out " +
+        dir.file("a_dense.h5") + " --set cyclic.samples_per_cycle=100");
+  if (HasFatalFailure()) return;
+  const dem::pipeline::LoadedCheckpoint sparse = dem::pipeline::read_checkpoint(run + "/a.h5");
+  const dem::pipeline::LoadedCheckpoint dense =
+      dem::pipeline::read_checkpoint(dir.file("a_dense.h5"));
+  EXPECT_EQ(dense.state_hash, sparse.state_hash);
+  const size_t sparse_rows = sparse.extras.series.back().rows.size();
+  const size_t dense_rows = dense.extras.series.back().rows.size();
+  EXPECT_GE(dense_rows, 100u);
+  EXPECT_GT(dense_rows, 2 * sparse_rows);
+  // tau of the dense series never jumps by more than a share of the cycle's path between rows
+  // (8 per cent of the amplitude: the criterion is 3, the 10-step checks add a few more).
+  const auto& cyclic_series = dense.extras.series.back();
+  const size_t tau_column = static_cast<size_t>(
+      std::find(cyclic_series.columns.begin(), cyclic_series.columns.end(), "tau") -
+      cyclic_series.columns.begin());
+  ASSERT_LT(tau_column, cyclic_series.columns.size());
+  const double amplitude = 0.25 * 1e5;
+  for (size_t k = 1; k < dense_rows; ++k)
+    EXPECT_LT(std::abs(cyclic_series.rows[k][tau_column] - cyclic_series.rows[k - 1][tau_column]),
+              0.08 * amplitude)
+        << "row " << k;
+
   // Figures 3-7 can be drawn from this run; 8 and 9 need reconsolidated states.
-  const std::string a_hash = dem::pipeline::read_checkpoint(run + "/a.h5").state_hash;
+  const std::string a_hash = sparse.state_hash;
   for (const char* name : {"fig3_stress_path", "fig4_stress_strain", "fig5_sliding_rolling",
                            "fig6_coordination", "fig7_monotonic_a"}) {
     SCOPED_TRACE(name);

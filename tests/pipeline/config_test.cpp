@@ -418,7 +418,7 @@ json full_config() {
                         "gain": 1.0, "unbalanced_ratio": 2e-3, "hold_steps": 0,
                         "max_steps": 1, "record_pressures": []},
     "cyclic": {"csr": 0.1, "cycles": 3, "strain_rate": 5.0, "max_strain": 0.05,
-               "stop_at_liquefaction": true, "rate_mode": "inertial",
+               "stop_at_liquefaction": true, "rate_mode": "inertial", "samples_per_cycle": 64,
                "target_inertial_number": 5e-5, "rate_floor_pressure": 2e3},
     "branches": {"residual_strains": [-0.01, 0.01], "names": ["neg", "pos"]},
     "monotonic": {"strain_rate": 3.0, "max_strain": 0.3, "rate_mode": "inertial",

@@ -65,6 +65,7 @@ class LoadingLoop {
   bool adapt_shear_rate(const ShearRateControl& control, int direction);
   bool sampled_this_step() const { return sampled_this_step_; }
   const dem::Measurements& last() const { return recorder_.last(); }
+  double last_sample_strain() const { return last_sample_strain_; }  // gamma_zx of last()
   Progress& progress() { return progress_; }
   uint64_t steps() const { return steps_; }
 
@@ -78,6 +79,7 @@ class LoadingLoop {
   Progress progress_;
   uint64_t sample_interval_;
   uint64_t since_sample_ = 0;
+  double last_sample_strain_ = 0.0;
   uint64_t steps_ = 0;
   double strain_reference_;
   double mean_diameter_;
