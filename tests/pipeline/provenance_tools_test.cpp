@@ -105,12 +105,7 @@ Outcome run_program(const std::vector<std::string>& arguments, const fs::path& l
   return outcome;
 }
 
-size_t count_of(const std::string& text, const std::string& piece) {
-  size_t count = 0;
-  for (size_t at = text.find(piece); at != std::string::npos; at = text.find(piece, at + 1))
-    ++count;
-  return count;
-}
+using test::count_of;
 
 // A lineage that runs in about a second per stage: few grains, a fast generation (a higher
 // inertial-number limit and generation pressure), short relaxation, one cycle.

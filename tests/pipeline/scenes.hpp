@@ -15,6 +15,14 @@
 
 namespace dem::pipeline::test {
 
+// Occurrences of `piece` in `text`, overlapping ones included.
+inline size_t count_of(const std::string& text, const std::string& piece) {
+  size_t count = 0;
+  for (size_t at = text.find(piece); at != std::string::npos; at = text.find(piece, at + 1))
+    ++count;
+  return count;
+}
+
 // A folder of its own per test (and per process, as ctest may run tests side by side), removed
 // when the test ends.
 class ScratchDir {

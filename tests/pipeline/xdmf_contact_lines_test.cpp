@@ -15,12 +15,7 @@
 namespace dem::pipeline {
 namespace {
 
-size_t count_of(const std::string& text, const std::string& piece) {
-  size_t count = 0;
-  for (size_t at = text.find(piece); at != std::string::npos; at = text.find(piece, at + 1))
-    ++count;
-  return count;
-}
+using test::count_of;
 
 Measurements measured_after_forces(const System& state) {
   System copy = state;
