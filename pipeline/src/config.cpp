@@ -647,8 +647,9 @@ Schema build_experiment_schema() {
       .default_to(0.0);
   s.add("specimen.frictionless_rate_factor", ValueType::number,
         "factor on the compression rate while the gas is frictionless (above "
-        "friction_onset_void_ratio): an unjammed frictionless gas's structure follows its "
-        "density, not the rate it was compressed at (dimensionless)")
+        "friction_onset_void_ratio); a faster gas is hotter when friction switches on and jams "
+        "with fewer contacts, so the factor is part of the generation's calibration "
+        "(dimensionless)")
       .greater_than(0)
       .at_most(100)
       .default_to(1.0);
