@@ -242,6 +242,7 @@ def summarize(sweep, runs, bin_dir):
     root = os.path.join(runs, name)
     keys = point_keys(sweep)
     rows = []
+    engines = set()
     for point in points(sweep):
         plan = {step["stage"]: step for step in stage_plan(sweep, point)}
         row = {k.split(".")[-1]: v for k, v in point}
@@ -254,6 +255,7 @@ def summarize(sweep, runs, bin_dir):
             if event is None:
                 continue
             wall += float(event.get("wall_s", 0.0))
+            engines.add(event.get("engine_version", "?"))
             summary = event.get("summary", {})
             if stage == "specimen":
                 row["e0"] = summary.get("void_ratio")
@@ -322,7 +324,8 @@ def summarize(sweep, runs, bin_dir):
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "Units: e dimensionless, Z = 2C/N (grain-grain contacts), rattlers in % of the "
               "grains, N_L = half-cycles to p' < 0.05 p'0 / 2 (empty: no liquefaction), gamma at "
-              "[a] in %, wall time in s (stage time summed over the point's stages)."]
+              "[a] in %, wall time in s (stage time summed over the point's stages).",
+              "", "Engine version: " + (", ".join(sorted(engines)) or "no stage has run") + "."]
     write_if_changed(os.path.join(root, "summary.md"), "\n".join(lines) + "\n")
     plot(rows, keys, root)
     return rows, chosen
@@ -367,6 +370,7 @@ def plot(rows, keys, root):
             for r in members:
                 if r.get("chosen"):
                     axis.plot(r[x_key], r[quantity], "*", color="k", markersize=14)
+        axis.ticklabel_format(useOffset=False, axis="y")
         axis.set_xlabel(x_key)
         axis.set_ylabel(label)
         axis.grid(alpha=0.3)
