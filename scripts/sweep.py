@@ -44,7 +44,7 @@ STAGES = {
     "consolidated": ("consolidation", "dem-consolidate", ["--section", "consolidation"]),
     "a": ("cyclic", "dem-cyclic", []),
 }
-CHAIN = ["specimen", "consolidated", "a"]
+CHAIN = list(STAGES)
 
 
 class SweepError(Exception):
@@ -158,6 +158,11 @@ def stage_plan(sweep, point):
     return plan
 
 
+def stage_folder(root, step):
+    """The folder of one stage of stage_plan() under the sweep's folder `root`."""
+    return os.path.join(root, step["folder"]) if step["folder"] else root
+
+
 def write_makefile(sweep, runs, bin_dir, experiments):
     name = sweep["name"]
     root = os.path.join(runs, name)
@@ -172,7 +177,7 @@ def write_makefile(sweep, runs, bin_dir, experiments):
     for point in points(sweep):
         previous = None
         for step in stage_plan(sweep, point):
-            folder = os.path.join(root, step["folder"]) if step["folder"] else root
+            folder = stage_folder(root, step)
             target = os.path.join(folder, step["stage"] + ".h5")
             if target not in rules:
                 stamp = os.path.join(folder, step["stage"] + ".overrides.json")
@@ -248,7 +253,7 @@ def summarize(sweep, runs, bin_dir):
         row = {k.split(".")[-1]: v for k, v in point}
         wall = 0.0
         for stage in sweep["stages"]:
-            folder = os.path.join(root, plan[stage]["folder"]) if plan[stage]["folder"] else root
+            folder = stage_folder(root, plan[stage])
             checkpoint = os.path.join(folder, stage + ".h5")
             event = last_event(checkpoint) if os.path.exists(checkpoint) else None
             row[stage + "_done"] = event is not None

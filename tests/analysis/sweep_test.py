@@ -34,6 +34,13 @@ class SweepTest(unittest.TestCase):
     def tearDown(self):
         self.scratch.cleanup()
 
+    def dry_run(self, makefile):
+        """What make would run for the sweep: the stand-in binaries are never executed."""
+        dry = subprocess.run(["make", "-n", "-f", makefile, "sweep-targets"], capture_output=True,
+                             text=True, cwd=self.root)
+        self.assertEqual(dry.returncode, 0, dry.stderr)
+        return dry
+
     def sweep_file(self, content, name="study"):
         return write(os.path.join(self.root, name + ".json"), content)
 
@@ -64,9 +71,7 @@ class SweepTest(unittest.TestCase):
             if "dem-specimen" in command:
                 self.assertNotIn("cyclic.", command)
             self.assertIn("--set numerics.seed=", command)
-        dry = subprocess.run(["make", "-n", "-f", makefile, "sweep-targets"], capture_output=True,
-                             text=True, cwd=self.root)
-        self.assertEqual(dry.returncode, 0, dry.stderr)
+        dry = self.dry_run(makefile)
         self.assertEqual(dry.stdout.count("dem-specimen"), 3)
         self.assertEqual(dry.stdout.count("dem-cyclic"), 6)
 
@@ -80,9 +85,7 @@ class SweepTest(unittest.TestCase):
         self.assertEqual(len(sweep.points(loaded)), 4)
         self.assertEqual(sweep.point_keys(loaded), ["specimen.generation_mu", "cyclic.csr"])
         makefile = sweep.write_makefile(loaded, self.runs, self.bin, self.experiments)
-        dry = subprocess.run(["make", "-n", "-f", makefile, "sweep-targets"], capture_output=True,
-                             text=True, cwd=self.root)
-        self.assertEqual(dry.returncode, 0, dry.stderr)
+        dry = self.dry_run(makefile)
         # 0.2 is listed and in the grid: one specimen for both.
         self.assertEqual(dry.stdout.count("dem-specimen"), 3)
         self.assertEqual(dry.stdout.count("dem-cyclic"), 3)
