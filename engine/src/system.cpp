@@ -700,6 +700,10 @@ struct RebuildBound {
 
 }  // namespace
 
+// How many batches ahead evaluate_pairs asks for a far end's particle data and for the pair
+// columns.
+constexpr uint32_t far_end_prefetch_batches = 2, column_prefetch_batches = 4;
+
 // Heat and boundary work of a range of pairs, added pair by pair in pair order (J). One cache
 // line each: two threads adding into neighbouring sums of one line made N4000 run no faster
 // on two threads than on one.
@@ -748,10 +752,12 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
     }();
     const vi i = full ? load_index(pl.p1.data() + g) : gather(pl.p1.data(), pair);
     const vi j = full ? load_index(pl.p2.data() + g) : gather(pl.p2.data(), pair);
-    if constexpr (!Inner) {
-      // A crossing pair's far end is in another block, often in another core's cache: its
-      // lines are asked for two batches ahead.
-      const uint32_t ahead = g + 2 * lanes;
+    // What the batches ahead need is asked for before the hardware prefetchers could: particle
+    // 2 is a jump from particle 1 (a crossing pair's is in another block, often in another
+    // core's cache), and the two dozen pair columns are more streams than they follow once
+    // the pairs no longer fit the last-level cache (docs/performance.md).
+    {
+      const uint32_t ahead = g + far_end_prefetch_batches * lanes;
       if (ahead + lanes <= end)
         for (int l = 0; l < lanes; ++l) {
           const uint32_t far = pl.p2[ahead + l];
@@ -759,6 +765,28 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
           __builtin_prefetch(v + 3 * far);
           __builtin_prefetch(w + 3 * far);
         }
+    }
+    {
+      const uint32_t ahead = g + column_prefetch_batches * lanes;
+      if (ahead < end) {
+        const PairConstantColumns& k = pl.constants;
+        for (const double* c : std::initializer_list<const double*>{
+                 k.radius1.data(), k.radius2.data(), k.sqrt_effective_mass.data(),
+                 k.effective_radius.data(), pl.shear_force.x.data(), pl.shear_force.y.data(),
+                 pl.shear_force.z.data(), pl.rolling_moment.x.data(), pl.rolling_moment.y.data(),
+                 pl.rolling_moment.z.data(), pl.normal.x.data(), pl.normal.y.data(),
+                 pl.normal.z.data()})
+          __builtin_prefetch(c + ahead, 1);
+        for (const double* c : std::initializer_list<const double*>{
+                 pl.force.x.data(), pl.force.y.data(), pl.force.z.data(), pl.normal_spring.data()})
+          __builtin_prefetch(c + ahead, 1);
+        for (const int32_t* c : std::initializer_list<const int32_t*>{
+                 pl.image.x.data(), pl.image.y.data(), pl.image.z.data()})
+          __builtin_prefetch(c + ahead);
+        __builtin_prefetch(pl.p1.data() + ahead);
+        __builtin_prefetch(pl.p2.data() + ahead);
+        __builtin_prefetch(pl.flags.data() + ahead, 1);
+      }
     }
 
     Input in;
