@@ -581,6 +581,11 @@ Schema build_experiment_schema() {
   s.add("numerics.threads", ValueType::integer, "worker threads, 0 = all cores (count)")
       .at_least(0)
       .default_to(0);
+  s.add("numerics.share_cores", ValueType::boolean,
+        "share this machine's cores with the stages running beside this one (make -j): each "
+        "second the stage takes cores / running stages threads, at most numerics.threads "
+        "(0: no cap); under Slurm the job's CPUs are its share")
+      .default_to(false);
   s.add("numerics.max_overlap_fraction", ValueType::number,
         "guard: a run fails when an overlap exceeds this fraction of the smaller radius "
         "(dimensionless)")

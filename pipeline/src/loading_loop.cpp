@@ -104,6 +104,7 @@ void LoadingLoop::advance() {
   ++since_sample_;
   ++run_.steps_run;
   throw_if_terminated(run_.system.step);
+  if (run_.core_share) run_.core_share->poll();
 }
 
 void LoadingLoop::finish() {

@@ -150,6 +150,40 @@ void write_diagnostic(const StageSpec& spec, StageRun& run, const std::string& i
 
 }  // namespace
 
+namespace {
+
+void start_core_sharing(StageRun& run, int threads) {
+  if (std::getenv("SLURM_JOB_ID")) return;  // the job's CPUs are the stage's share
+  const fs::path registry = default_core_registry();
+  try {
+    if (flag_at(run.config, "numerics.share_cores")) {
+      const int cap = static_cast<int>(integer_at(run.config, "numerics.threads"));
+#ifdef _OPENMP
+      const int cores = omp_get_num_procs();
+#else
+      const int cores = 1;
+#endif
+      run.core_share = std::make_unique<CoreShare>(registry, cap, cores);
+    } else {
+      run.announcement = std::make_unique<CoreRegistry>(registry);
+    }
+  } catch (const std::runtime_error& e) {
+    // Sharing is about speed, never about the result: run on the configured threads.
+    std::fprintf(stderr, "[%s] warning: %s; running on %d thread(s) without sharing\n",
+                 run.stage.c_str(), one_line(e.what()).c_str(), threads);
+  }
+}
+
+void record_core_sharing(const StageRun& run, nlohmann::json& event) {
+  if (!run.core_share) return;
+  nlohmann::json seconds = nlohmann::json::object();
+  for (const auto& [threads, s] : run.core_share->seconds_by_threads())
+    seconds[std::to_string(threads)] = s;
+  event["wall_s_by_threads"] = seconds;
+}
+
+}  // namespace
+
 int stage_main(int argc, char** argv, const StageSpec& spec) {
   CLI::App app{spec.executable + ": " + spec.description};
   std::string config_path, in_path, out_path, events_path;
@@ -203,10 +237,12 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
     run.config = load_experiment(config_path, overrides);
     event["config"] = run.config;
     event["experiment"] = run.config["name"];
-    const int threads = configured_threads(run.config);
+    int threads = configured_threads(run.config);
 #ifdef _OPENMP
     omp_set_num_threads(threads);
 #endif
+    start_core_sharing(run, threads);
+    if (run.core_share) threads = run.core_share->threads();
     event["threads"] = threads;
     if (spec.needs_input) {
       run.input = read_checkpoint(in_path);
@@ -242,6 +278,7 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
     event["end_utc"] = utc_now();
     event["wall_s"] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+    record_core_sharing(run, event);
     event["status"] = "ok";
     run.extras.events.push_back(event);
     write_checkpoint(out_path, run.system, run.extras);
@@ -256,6 +293,7 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
     std::fprintf(stderr, "%s: error: %s\n", spec.executable.c_str(), message.c_str());
     event["status"] = "failed";
     event["error"] = message;
+    record_core_sharing(run, event);
     event["end_utc"] = utc_now();
     event["wall_s"] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();

@@ -76,5 +76,22 @@ TEST(Determinism, UnevenThreadSharesGiveIdenticalBits) {
 #endif
 }
 
+// A stage that shares the cores changes its team between two steps (numerics.share_cores).
+TEST(Determinism, ATeamThatChangesBetweenStepsGivesIdenticalBits) {
+  const System one = sheared_run(1, 400);
+  System changing = test::sheared_bench_packing(200.0, 7.5e-8, 3e-6);
+  for (int step = 0; step < 400; ++step) {
+#ifdef _OPENMP
+    omp_set_num_threads(step / 7 % 2 ? 1 : 2);
+#endif
+    changing.run(1);
+  }
+#ifdef _OPENMP
+  omp_set_num_threads(omp_get_num_procs());
+#endif
+  EXPECT_GT(one.rebuild_count, 1u);
+  expect_same_state(one, changing);
+}
+
 }  // namespace
 }  // namespace dem

@@ -4,6 +4,7 @@
 // provenance event. A stage is a small StageSpec; everything else is done here once.
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -12,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "dem/pipeline/checkpoint.hpp"
+#include "dem/pipeline/core_share.hpp"
 #include "dem/stability_guard.hpp"
 
 namespace dem::pipeline {
@@ -30,6 +32,11 @@ struct StageRun {
   // Largest |energy closure| of the stage's series (set by LoadingLoop::finish); in the event's
   // summary as "energy_closure".
   std::optional<double> energy_closure;
+  // numerics.share_cores outside Slurm: the thread count follows the stages running beside
+  // this one (LoadingLoop::advance polls it). Otherwise the stage is only announced, so that
+  // sharing stages count it.
+  std::unique_ptr<CoreShare> core_share;
+  std::unique_ptr<CoreRegistry> announcement;
 };
 
 struct StageSpec {
