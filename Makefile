@@ -17,7 +17,7 @@ ifneq ($(filter-out local slurm,$(LAUNCH)),)
 $(error LAUNCH must be local or slurm, not '$(LAUNCH)')
 endif
 
-.PHONY: all help deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds \
+.PHONY: all help deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds timeline \
   rate-check liquefaction-check recovery-check clean format quick paper run-experiment docs-reference sweep \
   calibrate modulus-curve modulus-curve-only
 
@@ -139,6 +139,9 @@ RECOVERY_TRAVEL ?= 0.3
 recovery-check: build ## EXP's liquefied state sheared on one way: the strain its p' takes to recover
 	$(PYTHON) analysis/recovery_check.py --run $(RUNS)/$(EXP) --config $(EXPERIMENTS)/$(EXP).json \
 	  --bin $(BIN) --travel $(RECOVERY_TRAVEL)
+
+timeline: ## EXP's stages on the machine: span, idle core-seconds, critical path (CORES=2)
+	$(PYTHON) analysis/stage_timeline.py $(RUNS)/$(EXP)/events.jsonl $(if $(CORES),--cores $(CORES))
 
 # Specimen-to-specimen spread: the whole DAG, figures and report for every seed of
 # SEEDS (runs/<exp>-seed<n>/, numerics.seed overridden in every stage), then the table of the

@@ -89,3 +89,6 @@ set_tests_properties(analysis.recovery_check PROPERTIES LABELS analysis)
 add_test(NAME analysis.liquefaction_curve
          COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/liquefaction_curve_test.py)
 set_tests_properties(analysis.liquefaction_curve PROPERTIES LABELS analysis)
+add_test(NAME analysis.stage_timeline
+         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/stage_timeline_test.py)
+set_tests_properties(analysis.stage_timeline PROPERTIES LABELS analysis)
