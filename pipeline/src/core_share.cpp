@@ -22,7 +22,8 @@ namespace fs = std::filesystem;
 
 fs::path default_core_registry() {
   if (const char* folder = std::getenv("SANDDEM_CORE_REGISTRY"); folder && *folder) return folder;
-  return fs::temp_directory_path() / ("sanddem-stages-" + std::to_string(getuid()));
+  // Not under TMPDIR: stages with different temporary folders share the same cores.
+  return fs::path("/tmp") / ("sanddem-stages-" + std::to_string(getuid()));
 }
 
 CoreRegistry::CoreRegistry(fs::path folder) : folder_(std::move(folder)) {

@@ -412,7 +412,7 @@ json full_config() {
                  "beta_n": 0.2, "beta_s": 0.3, "dashpot_mode": 3},
     "numerics": {"dt_factor": 1.5, "force_dt": true, "density_scaling": 10.0,
                  "max_inertial_number": 2e-3, "skin_fraction": 0.2, "sample_interval": 50,
-                 "threads": 4, "max_overlap_fraction": 0.25, "seed": 42,
+                 "threads": 4, "share_cores": true, "max_overlap_fraction": 0.25, "seed": 42,
                  "max_energy_creation": 0.25, "guard_interval": 10,
                  "energy_closure_warning": 0.05},
     "specimen": {"n_grains": 2000, "diameters": [1e-4, 2e-4, 3e-4],

@@ -14,7 +14,7 @@
 
 namespace dem::pipeline {
 
-// $SANDDEM_CORE_REGISTRY, else /tmp/sanddem-stages-<uid>.
+// $SANDDEM_CORE_REGISTRY, else /tmp/sanddem-stages-<uid> (whatever TMPDIR says).
 std::filesystem::path default_core_registry();
 
 class CoreRegistry {
