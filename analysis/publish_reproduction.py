@@ -18,7 +18,9 @@ writes into --out (docs/reproduction/ for the paper run):
   rate-check/, liquefaction-check/   the side checks' event records (and the rate check's
                      comparison and half-rate series), where the run has them
 The output folder is replaced as a whole (written beside it, then renamed), so a failure
-never leaves a half-published result.
+never leaves a half-published result. Entries of the old folder that this script does not
+write (OWN below: other publications placed beside it, such as calibration/ or modulus-quick/)
+are carried over unchanged.
 """
 import argparse
 import csv
@@ -27,6 +29,11 @@ import os
 import shutil
 import sys
 import tempfile
+
+
+# What a publication consists of; everything else in --out belongs to someone else.
+OWN = {"report.md", "figures", "series", "fabric", "events.jsonl", "hashes.txt", "stages.csv",
+       "seeds.md", "rate-check", "liquefaction-check"}
 
 
 def fail(message):
@@ -150,6 +157,15 @@ def main():
             own_segment(halved, os.path.join(staging, "rate-check", "a_half_rate.csv"))
 
         missing_events = sorted(set(states) - set(found))
+        if os.path.isdir(out):
+            for name in sorted(os.listdir(out)):
+                if name in OWN:
+                    continue
+                source = os.path.join(out, name)
+                if os.path.isdir(source):
+                    shutil.copytree(source, os.path.join(staging, name), symlinks=True)
+                else:
+                    shutil.copy2(source, os.path.join(staging, name))
         if os.path.isdir(out):
             old = out + ".old"
             shutil.rmtree(old, ignore_errors=True)

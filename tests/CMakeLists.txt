@@ -92,3 +92,6 @@ set_tests_properties(analysis.liquefaction_curve PROPERTIES LABELS analysis)
 add_test(NAME analysis.stage_timeline
          COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/stage_timeline_test.py)
 set_tests_properties(analysis.stage_timeline PROPERTIES LABELS analysis)
+add_test(NAME analysis.publish_reproduction
+         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/publish_reproduction_test.py)
+set_tests_properties(analysis.publish_reproduction PROPERTIES LABELS analysis)
