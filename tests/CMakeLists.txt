@@ -59,16 +59,17 @@ add_test(NAME pipeline.experiment_schema
          COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/pipeline/experiment_schema_test.py
                  $<TARGET_FILE:dem-config>)
 set_tests_properties(pipeline.experiment_schema PROPERTIES LABELS pipeline)
-# The report generator's pure helpers (arcs, sign changes), with Debian's interpreter.
-add_test(NAME analysis.report_helpers
-         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/report_helpers_test.py)
-set_tests_properties(analysis.report_helpers PROPERTIES LABELS analysis)
-add_test(NAME analysis.experiment_stamps
-         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/experiment_stamps_test.py)
-set_tests_properties(analysis.experiment_stamps PROPERTIES LABELS analysis)
-add_test(NAME analysis.sweep
-         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/sweep_test.py)
-set_tests_properties(analysis.sweep PROPERTIES LABELS analysis)
+# A script test of analysis/ that needs nothing but Debian's interpreter:
+# tests/analysis/<name>_test.py as analysis.<name>.
+function(dem_analysis_script_test name)
+  add_test(NAME analysis.${name}
+           COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/${name}_test.py)
+  set_tests_properties(analysis.${name} PROPERTIES LABELS analysis)
+endfunction()
+# The report generator's pure helpers (arcs, sign changes).
+dem_analysis_script_test(report_helpers)
+dem_analysis_script_test(experiment_stamps)
+dem_analysis_script_test(sweep)
 # The XDMF sidecar as a real reader (meshio) sees it, against dem-inspect's contact counts. It
 # runs the stage binaries, which `make test` builds before ctest starts.
 add_test(NAME analysis.xdmf_contacts
@@ -83,15 +84,7 @@ add_test(NAME analysis.modulus_curve
                  ${CMAKE_BINARY_DIR})
 set_tests_properties(analysis.modulus_curve PROPERTIES LABELS analysis TIMEOUT 600
                      ENVIRONMENT ${dem_test_environment})
-add_test(NAME analysis.recovery_check
-         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/recovery_check_test.py)
-set_tests_properties(analysis.recovery_check PROPERTIES LABELS analysis)
-add_test(NAME analysis.liquefaction_curve
-         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/liquefaction_curve_test.py)
-set_tests_properties(analysis.liquefaction_curve PROPERTIES LABELS analysis)
-add_test(NAME analysis.stage_timeline
-         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/stage_timeline_test.py)
-set_tests_properties(analysis.stage_timeline PROPERTIES LABELS analysis)
-add_test(NAME analysis.publish_reproduction
-         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/publish_reproduction_test.py)
-set_tests_properties(analysis.publish_reproduction PROPERTIES LABELS analysis)
+dem_analysis_script_test(recovery_check)
+dem_analysis_script_test(liquefaction_curve)
+dem_analysis_script_test(stage_timeline)
+dem_analysis_script_test(publish_reproduction)

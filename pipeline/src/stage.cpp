@@ -148,10 +148,6 @@ void write_diagnostic(const StageSpec& spec, StageRun& run, const std::string& i
   }
 }
 
-}  // namespace
-
-namespace {
-
 void start_core_sharing(StageRun& run, int threads) {
   if (std::getenv("SLURM_JOB_ID")) return;  // the job's CPUs are the stage's share
   const fs::path registry = default_core_registry();
