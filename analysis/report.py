@@ -33,6 +33,7 @@ PAPER_ANISOTROPY = {
 LIQUEFACTION_RATIO = 0.05   # initial liquefaction: p' < 0.05 p'_0 (physics.md 4.2)
 DOUBLE_AMPLITUDE = 0.075    # double-amplitude shear strain criterion
 ZERO_STRESS_RATIO = 0.1     # zero-stress phase: |tau| < 0.1 tau_amp
+RECOVERED_RATIO = 0.5       # recovered after liquefaction: |tau| >= 0.5 tau_amp
 ANISOTROPY_STRAIN = 0.02    # strain at which the two monotonic directions are compared
 
 KPA = 1e-3
@@ -131,8 +132,12 @@ def phases(rows, p0, amplitude, liq):
             entries.append(k - 1)
         if zero[k - 1] and not zero[k]:
             exits.append(k)
+    # Stress carried again after initial liquefaction: the samples the fidelity criteria read.
+    recovered = np.zeros(n, dtype=bool)
+    if liq["initial"] is not None:
+        recovered = in_window & (np.abs(tau) >= RECOVERED_RATIO * amplitude)
     return {"window": window, "zero": zero, "recovery": recovery, "entries": entries,
-            "exits": exits}
+            "exits": exits, "recovered": recovered}
 
 
 def monotonic_anisotropy(tables, base, p0):
@@ -474,6 +479,16 @@ def main():
         summary_rows.append(("Z = 2C/N just before stress loss / just after recovery",
                              f"{span(Z[ph['entries']], 1, '.2f')} / {span(Z[ph['exits']], 1, '.2f')}",
                              "2.8–2.9 / 2.8–2.9"))
+        got_back = ph["recovered"]
+        summary_rows.append((
+            f"after initial liquefaction, where |τ| ≥ {RECOVERED_RATIO} τ_amp again: "
+            "Z = 2C/N / P_s / P_r",
+            (f"{span(Z[got_back], 1, '.2f')} / {span(rows['P_s'][got_back], 100, '.0f', ' %')}"
+             f" / {span(rows['P_r'][got_back], 100, '.0f', ' %')}"
+             if got_back.any() else
+             ("no sample: τ does not return to half its amplitude" if liq["initial"] is not None
+              else "no initial liquefaction")),
+            "2.8–2.9 / ≈ 45 % / 75–80 %"))
         summary_rows.append(("mechanical Z_m, zero-stress / recovery",
                              f"{span(Zm[zero], 1, '.2f')} / {span(Zm[rec], 1, '.2f')}",
                              "(paper's convention likely 2C/N)"))

@@ -52,5 +52,25 @@ class SignChanges(unittest.TestCase):
         self.assertEqual(report.sign_changes([(0.0, 1.0), (0.01, 2.0)]), [])
 
 
+class RecoveredAfterLiquefaction(unittest.TestCase):
+    """The samples that carry |tau| >= tau_amp / 2 again after p' first fell below 0.05 p'0."""
+
+    def rows(self, p):
+        import numpy as np
+        tau = np.array([0.0, 20.0, 25.0, 5.0, 0.0, -14.0, -13.0, 12.0])
+        return {"tau": tau, "p": np.array(p, dtype=float)}
+
+    def test_only_samples_after_the_liquefaction_count(self):
+        p = [100, 80, 60, 3, 0.5, 30, 25, 30]  # below 5 (0.05 p0) first at sample 3
+        liq = {"initial": 3, "reversals": [2, 6]}
+        mask = report.phases(self.rows(p), 100.0, 25.0, liq)["recovered"]
+        self.assertEqual(list(mask), [False] * 5 + [True, True, False])
+
+    def test_without_liquefaction_there_is_no_recovery(self):
+        liq = {"initial": None, "reversals": [2, 6]}
+        mask = report.phases(self.rows([100] * 8), 100.0, 25.0, liq)["recovered"]
+        self.assertFalse(mask.any())
+
+
 if __name__ == "__main__":
     unittest.main()
