@@ -1101,8 +1101,15 @@ void System::add_affine_velocity(const Vec3& rate_change, double shear_change) {
   for (size_t i = 0; i < p.size(); ++i) {
     if (p.kind[i] != Kind::grain) continue;
     const Vec3 r = p.x[i] - centre;
-    p.v[i] += rate_change.cwiseProduct(r);
-    p.v[i].x() += shear_change * r.z();
+    Vec3 kick = rate_change.cwiseProduct(r);
+    kick.x() += shear_change * r.z();
+    // The boundaries impose this motion, so its kinetic energy is their work, as for a grain
+    // crossing a moving image. Unbooked, it reads as created energy in a gas, whose whole
+    // energy it can be. The kinetic energy is that of the full-step velocity.
+    const Vec3 full_step = p.v[i] + 0.5 * numerics.dt * p.force[i] * p.inv_mass[i];
+    energy.boundary_work +=
+        0.5 / p.inv_mass[i] * ((full_step + kick).squaredNorm() - full_step.squaredNorm());
+    p.v[i] += kick;
   }
 }
 

@@ -84,5 +84,25 @@ TEST(EnergyBalance, UndampedFrictionlessWallSqueezeStoresTheWork) {
       << "work " << b.work << " mechanical change " << b.mechanical_change;
 }
 
+TEST(EnergyBalance, AnAffineVelocityKickIsBookedAsBoundaryWork) {
+  // Oracle: the kick changes no position and no force, so the kinetic energy it adds is the
+  // whole change of the mechanical energy and must equal the work booked, to round-off; the
+  // opposite kick takes it back out.
+  Material m;
+  System s = test::load_bench_packing(test::bench_path("packing_N4000.csv"), m);
+  s.numerics.dt = stable_dt;
+  s.initialize();
+  s.compute_forces();
+  const double kinetic0 = measure(s).kinetic_energy;
+  const double work0 = s.energy.boundary_work;
+  const Vec3 rates(-5.0, 2.0, 1.0);  // 1/s
+  s.add_affine_velocity(rates, 3.0);
+  const double added = measure(s).kinetic_energy - kinetic0;
+  EXPECT_GT(added, 0.0);
+  EXPECT_NEAR(s.energy.boundary_work - work0, added, 1e-9 * added);
+  s.add_affine_velocity(-rates, -3.0);
+  EXPECT_NEAR(s.energy.boundary_work - work0, measure(s).kinetic_energy - kinetic0, 1e-9 * added);
+}
+
 }  // namespace
 }  // namespace dem
