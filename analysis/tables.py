@@ -185,12 +185,15 @@ def reversal_indices(strain):
 
 
 def shear_amplitude(rows):
-    """tau_amp (Pa) of the cyclic stage: the median |tau| at the reversals, which the stage
-    triggers as soon as |tau| reaches its amplitude."""
+    """tau_amp (Pa) of the cyclic stage: the median |tau| at the reversals that tau triggered,
+    as soon as |tau| reached its amplitude. A flowing specimen reaches cyclic.max_strain with
+    little or no stress, so reversals below 0.9 of the largest |tau| at a reversal are those of
+    the cap and are left out."""
     reversals = reversal_indices(rows["strain_zx"])
     if not reversals:
         return None
-    return float(np.median(np.abs(rows["tau"][reversals])))
+    at_reversals = np.abs(rows["tau"][reversals])
+    return float(np.median(at_reversals[at_reversals >= 0.9 * at_reversals.max()]))
 
 
 def value_at_strain(strain, values, target):

@@ -72,5 +72,16 @@ class RecoveredAfterLiquefaction(unittest.TestCase):
         self.assertFalse(mask.any())
 
 
+class ShearAmplitude(unittest.TestCase):
+    def test_reversals_at_the_strain_cap_are_left_out(self):
+        import numpy as np
+        import tables
+        # Four reversals at tau = +-25 kPa, then eight at the +-6 % cap with tau near 0.
+        gamma = [0.0, 0.001, -0.001, 0.001, -0.001] + [0.06 * (-1) ** k for k in range(8)] + [0.0]
+        tau = [0.0, 25.0e3, -25.2e3, 24.9e3, -25.1e3] + [3.0e3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0] + [0.0]
+        rows = {"strain_zx": np.array(gamma), "tau": np.array(tau)}
+        self.assertAlmostEqual(tables.shear_amplitude(rows), 25.05e3, delta=1.0)
+
+
 if __name__ == "__main__":
     unittest.main()
