@@ -36,6 +36,18 @@ OWN = {"report.md", "figures", "series", "fabric", "events.jsonl", "hashes.txt",
        "seeds.md", "rate-check", "liquefaction-check"}
 
 
+def carry_over_others(out, staging):
+    """Copies the entries of the old publication folder that are not OWN into the new one."""
+    for name in sorted(os.listdir(out)):
+        if name in OWN:
+            continue
+        source = os.path.join(out, name)
+        if os.path.isdir(source):
+            shutil.copytree(source, os.path.join(staging, name), symlinks=True)
+        else:
+            shutil.copy2(source, os.path.join(staging, name))
+
+
 def fail(message):
     print(f"publish_reproduction.py: error: {message}", file=sys.stderr)
     sys.exit(1)
@@ -158,15 +170,7 @@ def main():
 
         missing_events = sorted(set(states) - set(found))
         if os.path.isdir(out):
-            for name in sorted(os.listdir(out)):
-                if name in OWN:
-                    continue
-                source = os.path.join(out, name)
-                if os.path.isdir(source):
-                    shutil.copytree(source, os.path.join(staging, name), symlinks=True)
-                else:
-                    shutil.copy2(source, os.path.join(staging, name))
-        if os.path.isdir(out):
+            carry_over_others(out, staging)
             old = out + ".old"
             shutil.rmtree(old, ignore_errors=True)
             os.rename(out, old)
