@@ -1,6 +1,7 @@
 // dem-consolidate: isotropic (re)consolidation to a target mean effective stress by
 // strain-rate-controlled boundaries with a stress servo on each axis (physics.md 3.4). The
-// shear offset of the walls is held, so the same stage reconsolidates a sheared specimen.
+// walls either hold their shear offset or, with zero_shear_stress, shear until tau_zx = 0,
+// which takes a sheared specimen back to an isotropic stress state.
 #include <cmath>
 #include <cstdio>
 
@@ -29,6 +30,7 @@ void consolidate(StageRun& run) {
   const double unbalanced_limit = number_at(run.config, key("unbalanced_ratio"));
   const uint64_t hold_steps = static_cast<uint64_t>(integer_at(run.config, key("hold_steps")));
   const uint64_t max_steps = static_cast<uint64_t>(integer_at(run.config, key("max_steps")));
+  const bool zero_shear = flag_at(run.config, key("zero_shear_stress"));
   std::vector<double> record_pressures = numbers_at(run.config, key("record_pressures"));
   nlohmann::json recorded = nlohmann::json::object();
 
@@ -51,7 +53,7 @@ void consolidate(StageRun& run) {
     loop.compute_forces();
     if (loop.steps() % servo_interval == 0) {
       const ServoReading reading =
-          servo_control_step(s, loop, target, alpha, servo_time, max_rate_config);
+          servo_control_step(s, loop, target, alpha, servo_time, max_rate_config, zero_shear);
       const StressState& st = reading.stress;
       const double worst = reading.worst_error;
       last_worst_axis = reading.worst_axis;
@@ -76,8 +78,9 @@ void consolidate(StageRun& run) {
       }
       char detail[160];
       std::snprintf(detail, sizeof detail,
-                    "p'=%.2f kPa (target %.1f) worst axis error %.2f%%  e=%.4f", st.p / 1e3,
-                    target / 1e3, 100 * worst, loop.last().void_ratio);
+                    "p'=%.2f kPa (target %.1f) tau=%.2f kPa worst error %.2f%% (%s)  e=%.4f",
+                    st.p / 1e3, target / 1e3, st.tau / 1e3, 100 * worst,
+                    servo_axis_name(reading.worst_axis), loop.last().void_ratio);
       const double fraction = initial_error > tolerance
                                   ? std::log(initial_error / std::max(worst, tolerance)) /
                                         std::log(initial_error / tolerance)
@@ -92,7 +95,6 @@ void consolidate(StageRun& run) {
     if (!done && loop.steps() >= max_steps) {
       // A failed servo leaves a state that is no result: the same stop as a guard trip, with
       // a diagnostic file instead of the output.
-      static const char* axis[3] = {"xx", "yy", "zz"};
       GuardTrip trip;
       trip.step = s.step;
       trip.where = sec + " stress servo";
@@ -107,9 +109,10 @@ void consolidate(StageRun& run) {
                     "%s = %llu reached with p' = %.6g Pa vs target %.6g Pa (sigma_%s = %.6g Pa, "
                     "worst axis error %.3g%% vs %s = %.3g%%; unbalanced ratio %s vs %s = %.3g)",
                     key("max_steps").c_str(), static_cast<unsigned long long>(max_steps),
-                    last_stress.p, target, axis[last_worst_axis],
-                    last_stress.sigma(last_worst_axis, last_worst_axis), 100 * last_worst,
-                    key("tolerance").c_str(), 100 * tolerance, unbalanced,
+                    last_stress.p, target, servo_axis_name(last_worst_axis),
+                    last_worst_axis == 3 ? last_stress.sigma(0, 2)
+                                         : last_stress.sigma(last_worst_axis, last_worst_axis),
+                    100 * last_worst, key("tolerance").c_str(), 100 * tolerance, unbalanced,
                     key("unbalanced_ratio").c_str(), unbalanced_limit);
       trip.detail = detail;
       loop.fail(std::move(trip));

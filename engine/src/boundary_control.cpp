@@ -45,17 +45,24 @@ double shear_strain(const System& s, double reference_displacement) {
   return (shear_displacement(s) - reference_displacement) / shear_height(s);
 }
 
-Vec3 affine_stiffness(const System& s) {
+AffineStiffness affine_stiffness(const System& s) {
   const Particles& p = s.particles;
   const PairList& pl = s.pairs;
-  Vec3 k = Vec3::Zero();
+  AffineStiffness k;
   for (size_t c = 0; c < pl.size(); ++c) {
     if (!pl.active(c)) continue;
     const Vec3 l = p.x[pl.p2[c]] + s.cell.image_shift(pl.image[c]) - p.x[pl.p1[c]];
     const Vec3 n = l.normalized();
-    k += s.material.kn * l.cwiseProduct(n).cwiseAbs2();
+    k.normal += s.material.kn * l.cwiseProduct(n).cwiseAbs2();
+    // A shear dgamma moves the ends apart by dgamma l_z along x: dF_n = k_n dgamma l_z n_x,
+    // whose x part k_n dgamma l_z n_x^2 on the branch's l_z adds k_n (l_z n_x)^2 dgamma to
+    // V sigma_xz.
+    k.shear_zx += s.material.kn * (l.z() * n.x()) * (l.z() * n.x());
   }
-  return k / s.volume();
+  const double v = s.volume();
+  k.normal /= v;
+  k.shear_zx /= v;
+  return k;
 }
 
 }  // namespace dem

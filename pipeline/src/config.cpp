@@ -307,7 +307,8 @@ std::string parser_reason(const std::string& what) {
   return reason;
 }
 
-void add_consolidation_section(Schema& s, const std::string& section, const std::string& doc) {
+void add_consolidation_section(Schema& s, const std::string& section, const std::string& doc,
+                               bool zero_shear_stress) {
   s.add(section, ValueType::object, doc);
   s.add(section + ".p_target", ValueType::number, "target mean stress p (Pa)")
       .greater_than(0)
@@ -342,6 +343,11 @@ void add_consolidation_section(Schema& s, const std::string& section, const std:
         "mean stresses passed on the way to p_target at which the state is recorded (Pa)")
       .greater_than(0)
       .default_to(json::array({50000.0, 100000.0}));
+  s.add(section + ".zero_shear_stress", ValueType::boolean,
+        "true: the servo also shears the walls in x until |tau_zx| is within tolerance times "
+        "p_target, an isotropic stress state; false: the walls hold their shear offset and "
+        "tau_zx stays what the input state carries (boolean)")
+      .default_to(zero_shear_stress);
 }
 
 // The shear-rate control of a constant-volume shear section (monotonic, cyclic), read by
@@ -685,10 +691,12 @@ Schema build_experiment_schema() {
       .default_to(true);
 
   add_consolidation_section(s, "consolidation",
-                            "isotropic consolidation of the specimen (dem-consolidate)");
+                            "isotropic consolidation of the specimen (dem-consolidate)", false);
   add_consolidation_section(
       s, "reconsolidation",
-      "reconsolidation of each branch state (dem-consolidate --section reconsolidation)");
+      "reconsolidation of each branch state to isotropic stress (dem-consolidate --section "
+      "reconsolidation)",
+      true);
 
   s.add("cyclic", ValueType::object,
         "constant-volume cyclic simple shear, stress- or strain-controlled (dem-cyclic)");

@@ -24,6 +24,17 @@ for f in specimen consolidated mono_cons_pos mono_cons_neg a b c recon_a recon_b
 done
 [ "$(grep -c '"status":"ok"' "$work/tiny/events.jsonl")" -eq 16 ] || fail "expected 16 ok events"
 
+# Reconsolidation ends isotropic: the walls sheared until |tau_zx| is within the servo's
+# tolerance (1 % of p_target = 1 kPa in tiny.json), whatever shear stress the branch carried.
+for x in a b c; do
+  "$bin/dem-inspect" "$work/tiny/recon_$x.h5" --json | "$python" -c '
+import json, sys
+s = json.load(sys.stdin)
+if not abs(s["tau"]) <= 1e-2 * 1e5:
+    sys.exit("recon_%s ends with tau_zx = %.1f Pa, beyond 1 kPa" % (sys.argv[1], s["tau"]))
+' "$x" || fail "reconsolidation did not reach an isotropic stress state"
+done
+
 # Nothing changed: make has nothing to do.
 if mk -n | grep -q 'bin/dem-'; then fail "second make would re-run stages"; fi
 

@@ -27,8 +27,12 @@ double shear_strain(const System& s, double reference_displacement);
 // Height that the shear strain refers to (wall gap, or Lz).
 double shear_height(const System& s);
 
-// Diagonal stiffness of the Love stress to an affine strain, K_ii = (1/V) sum k_n (l_i n_i)^2
-// (Pa per unit strain): scales the gain of a stress servo.
-Vec3 affine_stiffness(const System& s);
+// Stiffness of the Love stress to an affine strain from the normal springs (Pa per unit
+// strain): scales the gain of a stress servo.
+struct AffineStiffness {
+  Vec3 normal = Vec3::Zero();  // K_ii = (1/V) sum k_n (l_i n_i)^2, to the strain along axis i
+  double shear_zx = 0.0;       // K_zx = (1/V) sum k_n (l_z n_x)^2, to gamma_zx
+};
+AffineStiffness affine_stiffness(const System& s);
 
 }  // namespace dem
