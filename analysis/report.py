@@ -481,7 +481,7 @@ def main():
                              "2.8–2.9 / 2.8–2.9"))
         got_back = ph["recovered"]
         summary_rows.append((
-            f"after initial liquefaction, where |τ| ≥ {RECOVERED_RATIO} τ_amp again: "
+            f"after initial liquefaction, where \\|τ\\| ≥ {RECOVERED_RATIO} τ_amp again: "
             "Z = 2C/N / P_s / P_r",
             (f"{span(Z[got_back], 1, '.2f')} / {span(rows['P_s'][got_back], 100, '.0f', ' %')}"
              f" / {span(rows['P_r'][got_back], 100, '.0f', ' %')}"
