@@ -115,9 +115,10 @@ bench-accuracy: build ## run time against error of the shear stages' settings
 	$(PYTHON) bench/bench_accuracy.py --exp $(EXPERIMENTS)/$(BENCH_EXP).json --bin $(BIN) \
 	  --out $(BENCH_OUT) --grid $(BENCH_GRID) --jobs $(BENCH_JOBS) $(BENCH_ARGS)
 
-# The cyclic stage again at half cyclic.strain_rate from the same consolidated state, and the
-# change of the stress path (runs/<exp>/rate-check/rate_check.md, in the report).
-rate-check: build ## EXP's cyclic stage again at half the rate, and the change
+# The cyclic stage and the monotonic shear again at half their rates from the same consolidated
+# state, the monotonic shear also with a 5 % longer time step (its chaos floor): the change of
+# the stress path and the monotonic error (runs/<exp>/rate-check/rate_check.md, in the report).
+rate-check: build ## EXP's cyclic and monotonic stages again at half the rate, against the chaos floor
 	$(PYTHON) analysis/rate_check.py --run $(RUNS)/$(EXP) --config $(EXPERIMENTS)/$(EXP).json \
 	  --bin $(BUILD)/bin
 

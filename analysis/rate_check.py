@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""Rate-convergence check of the cyclic stage (issue 7): the same cyclic shear from the same
-consolidated state at a rate and at half of it, compared on the clock of cycles.
+"""Rate-convergence check of the cyclic and the monotonic stage: the same shear from the same
+consolidated state at a rate and at half of it; for the monotonic shear also against the chaos
+floor, the same shear with a 5 % longer time step.
 
 `make rate-check EXP=<name>` runs it on runs/<name>/: dem-cyclic again from consolidated.h5
 with cyclic.strain_rate halved (into rate-check/a_half_rate.h5, skipped if it is there), then
@@ -11,6 +12,15 @@ definition) and the residual strain at the end; then
 the change of the effective stress path: the RMS and largest difference of p'(N) and tau(N) over
 the cycles both runs cover before the first of them liquefies, normalised by p'0, and the same
 over the whole common range.
+
+The monotonic part: dem-shear --monotonic + again from consolidated.h5 at half of
+monotonic.strain_rate (rate-check/mono_half_rate.h5) and at the rate itself with
+numerics.dt_factor 5 % larger (rate-check/mono_replica.h5, a change that should not matter),
+the two side by side; each skipped if it is there. Each is compared with mono_cons_pos.h5 on a
+strain grid over the range both cover: RMS of tau and of p' differences divided by the
+experiment-rate run's peak |tau| (bench/bench_accuracy.py's measure), the larger of the two
+being the error. The half-rate error within the replica's (the floor) means the monotonic rate
+is converged as far as this specimen can tell.
 """
 import argparse
 import json
@@ -63,6 +73,90 @@ def path_difference(a, ra, b, rb, p0, until):
 def run(command):
     print("rate_check: " + " ".join(command), file=sys.stderr, flush=True)
     subprocess.run(command, check=True)
+
+
+def run_side_by_side(commands):
+    """Runs the commands at once and fails if any fails (the stages share the cores)."""
+    processes = []
+    for command in commands:
+        print("rate_check: " + " ".join(command), file=sys.stderr, flush=True)
+        processes.append((command, subprocess.Popen(command)))
+    failed = [c for c, p in processes if p.wait() != 0]
+    if failed:
+        raise SystemExit("rate_check: failed: " + " ".join(failed[0]))
+
+
+def monotonic_rows(path):
+    series = tb.Series(path)
+    mask = series.last_segment(prefix="monotonic")
+    if mask is None:
+        raise SystemExit(f"rate_check: {path}: no monotonic segment")
+    return series.rows(mask)
+
+
+def curve_error(reference, other, points=500):
+    """RMS of tau and p' differences on a common strain grid (from the start to the smaller of
+    the two final |gamma|), each over the reference's peak |tau|: {"tau", "p", "error"}."""
+    g_ref = np.abs(reference["strain_zx"] - reference["strain_zx"][0])
+    g_other = np.abs(other["strain_zx"] - other["strain_zx"][0])
+    grid = np.linspace(0.0, min(g_ref[-1], g_other[-1]), points)
+    scale = float(np.max(np.abs(reference["tau"])))
+    out = {}
+    for column in ("tau", "p"):
+        d = np.interp(grid, g_ref, reference[column]) - np.interp(grid, g_other, other[column])
+        out[column] = float(np.sqrt(np.mean(d * d))) / scale
+    out["error"] = max(out["tau"], out["p"])
+    out["strain"] = float(grid[-1])
+    return out
+
+
+def monotonic_check(args, out_dir):
+    """Markdown lines of the monotonic rate check (runs what is missing)."""
+    with open(args.config) as f:
+        experiment = json.load(f)
+    rate = float(experiment["monotonic"]["strain_rate"])
+    dt_factor = float(experiment.get("numerics", {}).get("dt_factor", 0.8))
+    reference = os.path.join(args.run, "mono_cons_pos.h5")
+    if not os.path.exists(reference):
+        return [f"No monotonic check: {reference} is missing."]
+    runs = {"half rate": (os.path.join(out_dir, "mono_half_rate.h5"),
+                          f"monotonic.strain_rate={rate / 2!r}"),
+            "replica": (os.path.join(out_dir, "mono_replica.h5"),
+                        f"numerics.dt_factor={dt_factor * 1.05!r}")}
+    commands = [[os.path.join(args.bin, "dem-shear"), "--config", args.config,
+                 "--in", os.path.join(args.run, "consolidated.h5"), "--out", path, "--monotonic",
+                 "+", "--events", os.path.join(out_dir, "events.jsonl"), "--set", override]
+                for path, override in runs.values() if not os.path.exists(path)]
+    if commands:
+        run_side_by_side(commands)
+    rows = {}
+    for name, checkpoint in (("experiment rate", reference),) + tuple(
+            (n, p) for n, (p, _) in runs.items()):
+        csv = os.path.join(out_dir, os.path.basename(checkpoint).replace(".h5", ".series.csv"))
+        run([os.path.join(args.bin, "dem-series"), checkpoint, "--csv", csv])
+        rows[name] = monotonic_rows(csv)
+    half = curve_error(rows["experiment rate"], rows["half rate"])
+    floor = curve_error(rows["experiment rate"], rows["replica"])
+    verdict = "within" if half["error"] <= floor["error"] else "outside"
+    return [
+        "",
+        f"The monotonic shear after consolidation (`mono_cons_pos.h5`, monotonic.strain_rate = "
+        f"{rate:g} 1/s) against the same shear at {rate / 2:g} 1/s (`rate-check/mono_half_rate.h5`) "
+        f"and against a replica at {rate:g} 1/s with numerics.dt_factor {dt_factor:g} × 1.05 "
+        "(`rate-check/mono_replica.h5`), whose difference is the chaos floor. RMS differences "
+        "on a strain grid over the range both cover, divided by the experiment-rate run's peak "
+        f"|τ| ({np.max(np.abs(rows['experiment rate']['tau'])) * report.KPA:.1f} kPa):",
+        "",
+        "| compared with | up to γ | τ RMS | p′ RMS | error (the larger) |",
+        "|---|---|---|---|---|",
+        f"| half rate | {100 * half['strain']:.1f} % | {half['tau']:.3f} | {half['p']:.3f} | "
+        f"{half['error']:.3f} |",
+        f"| replica (chaos floor) | {100 * floor['strain']:.1f} % | {floor['tau']:.3f} | "
+        f"{floor['p']:.3f} | {floor['error']:.3f} |",
+        "",
+        f"The monotonic rate's error is {verdict} its floor "
+        f"({half['error']:.3f} against {floor['error']:.3f}).",
+    ]
 
 
 def main():
@@ -123,6 +217,7 @@ def main():
         f"| common range (0–{common:.2f} cycles) | {whole['p'][0]:.3f} | {whole['p'][1]:.3f} | "
         f"{whole['tau'][0]:.3f} | {whole['tau'][1]:.3f} |",
     ]
+    lines += monotonic_check(args, out_dir)
     text = "\n".join(lines) + "\n"
     out = os.path.join(out_dir, "rate_check.md")
     tmp = out + ".tmp"
