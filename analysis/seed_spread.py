@@ -214,7 +214,9 @@ def main():
              "## The findings per seed", "",
              "The numbers that the report's findings table scores (its row numbers), from each "
              "seed's own tables; P_s, P_r and Z are over the samples of the cyclic series that "
-             "the report's phase definitions select.", ""]
+             "the report's phase definitions select. A column is a run folder: "
+             "`<exp>-seed<n>` ran with numerics.seed = n, `<exp>` with its experiment file's "
+             "seed.", ""]
     lines += findings_table([(name, findings_metrics(t)) for name, t in tables_by_run])
     lines += ["", "## The monotonic anisotropy A", ""] + anisotropy + [""]
     tmp = args.out + ".tmp"
