@@ -35,11 +35,13 @@ import report  # noqa: E402
 import tables as tb  # noqa: E402
 
 
-def cyclic_rows(path):
+def segment_rows(path, kind):
+    """The rows of the last segment of a series CSV whose name starts with `kind` ("cyclic",
+    "monotonic")."""
     series = tb.Series(path)
-    mask = series.last_segment(name="cyclic")
+    mask = series.last_segment(prefix=kind)
     if mask is None:
-        raise SystemExit(f"rate_check: {path}: no cyclic segment")
+        raise SystemExit(f"rate_check: {path}: no {kind} segment")
     return series.rows(mask)
 
 
@@ -86,14 +88,6 @@ def run_side_by_side(commands):
         raise SystemExit("rate_check: failed: " + " ".join(failed[0]))
 
 
-def monotonic_rows(path):
-    series = tb.Series(path)
-    mask = series.last_segment(prefix="monotonic")
-    if mask is None:
-        raise SystemExit(f"rate_check: {path}: no monotonic segment")
-    return series.rows(mask)
-
-
 def curve_error(reference, other, points=500):
     """RMS of tau and p' differences on a common strain grid (from the start to the smaller of
     the two final |gamma|), each over the reference's peak |tau|: {"tau", "p", "error"}."""
@@ -134,7 +128,7 @@ def monotonic_check(args, out_dir):
             (n, p) for n, (p, _) in runs.items()):
         csv = os.path.join(out_dir, os.path.basename(checkpoint).replace(".h5", ".series.csv"))
         run([os.path.join(args.bin, "dem-series"), checkpoint, "--csv", csv])
-        rows[name] = monotonic_rows(csv)
+        rows[name] = segment_rows(csv, "monotonic")
     half = curve_error(rows["experiment rate"], rows["half rate"])
     floor = curve_error(rows["experiment rate"], rows["replica"])
     verdict = "within" if half["error"] <= floor["error"] else "outside"
@@ -184,7 +178,7 @@ def main():
     with open(os.path.join(out_dir, "reference.lineage.json")) as f:
         p0 = float(json.load(f)["controller"]["p0"])
 
-    ra, rb = cyclic_rows(csv["reference"]), cyclic_rows(csv["halved"])
+    ra, rb = segment_rows(csv["reference"], "cyclic"), segment_rows(csv["halved"], "cyclic")
     a, b = describe(ra, p0), describe(rb, p0)
     liquefied = [x["cycles_to_liquefaction"] for x in (a, b) if x["cycles_to_liquefaction"]]
     common = min(a["cycles"], b["cycles"])
