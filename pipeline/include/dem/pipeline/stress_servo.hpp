@@ -2,9 +2,9 @@
 // The isotropic stress servo of physics.md 3.4, shared by consolidation and by a specimen
 // generated to a pressure: each control step reads the Love stress and sets every axis's
 // strain rate from its stress error, so the boundaries compress while sigma_ii < target.
-// With `zero_shear` the walls also move apart in x until the shear stress tau_zx is zero:
-// an isotropic state, where the walls otherwise hold their shear offset and whatever
-// tau_zx the specimen carries.
+// With `zero_shear` the boundaries also shear (the walls in opposite directions along x)
+// until the shear stress tau_zx is zero: an isotropic state. Otherwise the walls hold their
+// shear offset and whatever tau_zx the specimen carries.
 #include "dem/pipeline/loading_loop.hpp"
 
 namespace dem::pipeline {
