@@ -269,6 +269,28 @@ def inspect(bin_dir, checkpoint):
     return json.loads(result.stdout)
 
 
+def recovered_reversals(summary):
+    """The strains (%) of a cyclic stage's reversals from the half-cycle of its initial
+    liquefaction on, up to the first that the strain cap ended: where tau regained the
+    amplitude after a zero-stress range. Their spacing shows whether that range keeps
+    widening. None when the stage did not liquefy."""
+    half = summary.get("half_cycles_to_initial_liquefaction", -1)
+    if half is None or half < 0:
+        return None
+    strains = []
+    for reversal in (summary.get("reversals") or [])[half:]:
+        if reversal.get("strain_limited"):
+            break
+        strains.append(100.0 * reversal["strain"])
+    return strains
+
+
+def reversal_text(strains):
+    if strains is None:
+        return None
+    return " ".join(f"{s:+.1f}" for s in strains) if strains else "none"
+
+
 def within(value, bounds):
     return value is not None and bounds[0] <= value <= bounds[1]
 
@@ -314,6 +336,7 @@ def summarize(sweep, runs, bin_dir):
                     summary.get("final_unloading_stopped_at_strain_limit")
                     or reversals[-1].get("strain_limited"))
                 row["strain_limited_half_cycles"] = summary.get("strain_limited_half_cycles")
+                row["recovered_reversals_percent"] = reversal_text(recovered_reversals(summary))
         row["stage_wall_s"] = round(wall, 1)
         rows.append(row)
     choose = sweep.get("choose")
@@ -337,7 +360,8 @@ def summarize(sweep, runs, bin_dir):
     columns = [k.split(".")[-1] for k in keys] + [
         c for c in ["e0", "Z_specimen", "e_consolidated", "Z_consolidated", "rattlers_percent",
                     "N_L_cycles", "gamma_a_percent", "a_at_strain_cap",
-                    "strain_limited_half_cycles", "stage_wall_s", "meets_criteria", "chosen"]
+                    "strain_limited_half_cycles", "recovered_reversals_percent", "stage_wall_s",
+                    "meets_criteria", "chosen"]
         if any(c in r for r in rows)]
     with open(os.path.join(root, "summary.csv.tmp"), "w", newline="", encoding="utf-8") as f:
         writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
@@ -360,7 +384,9 @@ def summarize(sweep, runs, bin_dir):
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "Units: e dimensionless, Z = 2C/N (grain-grain contacts), rattlers in % of the "
               "grains, N_L = half-cycles to p' < 0.05 p'0 / 2 (empty: no liquefaction), gamma at "
-              "[a] in %, wall time in s (stage time summed over the point's stages).",
+              "[a] in %, recovered reversals: the strains in % at which tau regained the amplitude "
+              "after initial liquefaction, up to the first half-cycle the strain cap ended, "
+              "wall time in s (stage time summed over the point's stages).",
               "", "Engine version: " + (", ".join(sorted(engines)) or "no stage has run") + "."]
     write_if_changed(os.path.join(root, "summary.md"), "\n".join(lines) + "\n")
     plot(rows, keys, root)

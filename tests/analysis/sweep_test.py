@@ -147,6 +147,23 @@ class SweepTest(unittest.TestCase):
             self.assertNotIn(character, name)
         self.assertIn("rate_mode_inertial", name)
 
+    def test_recovered_reversals_run_from_the_liquefaction_to_the_first_capped_one(self):
+        def reversal(strain, capped=False):
+            return {"strain": strain, "tau": 0.0, "p": 0.0, "strain_limited": capped}
+        summary = {"half_cycles_to_initial_liquefaction": 2,
+                   "reversals": [reversal(0.001), reversal(-0.002), reversal(0.055),
+                                 reversal(-0.115), reversal(0.15, True), reversal(-0.12)]}
+        strains = sweep.recovered_reversals(summary)
+        self.assertEqual(len(strains), 2)
+        self.assertAlmostEqual(strains[0], 5.5)
+        self.assertAlmostEqual(strains[1], -11.5)
+        self.assertEqual(sweep.reversal_text(strains), "+5.5 -11.5")
+        summary["half_cycles_to_initial_liquefaction"] = 4
+        self.assertEqual(sweep.reversal_text(sweep.recovered_reversals(summary)), "none")
+        summary["half_cycles_to_initial_liquefaction"] = -1
+        self.assertIsNone(sweep.recovered_reversals(summary))
+        self.assertIsNone(sweep.reversal_text(None))
+
     def test_bad_sweep_files_are_refused_with_one_line(self):
         cases = [
             ({"experiment": "tiny"}, "grid"),
