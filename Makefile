@@ -18,7 +18,7 @@ $(error LAUNCH must be local or slurm, not '$(LAUNCH)')
 endif
 
 .PHONY: all help deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds timeline \
-  rate-check liquefaction-check recovery-check clean format quick paper run-experiment docs-reference sweep \
+  rate-check rate-ladder liquefaction-check recovery-check clean format quick paper run-experiment docs-reference sweep \
   calibrate modulus-curve modulus-curve-only
 
 all: quick ## the default: install missing packages, build, run the quick study with figures
@@ -121,6 +121,16 @@ bench-accuracy: build ## run time against error of the shear stages' settings
 rate-check: build ## EXP's cyclic and monotonic stages again at half the rate, against the chaos floor
 	$(PYTHON) analysis/rate_check.py --run $(RUNS)/$(EXP) --config $(EXPERIMENTS)/$(EXP).json \
 	  --bin $(BUILD)/bin
+
+# The monotonic shear after consolidation at each rate of RATES (1/s) to LADDER_STRAIN, two
+# runs at a time: each rate against the next slower one and the fastest against its chaos floor
+# (runs/<exp>/rate-check/ladder/ladder.md, in the report). Paper scale, default ladder: about
+# 25 min on 2 cores.
+RATES ?= 10 5 2 1
+LADDER_STRAIN ?= 0.05
+rate-ladder: build ## EXP's monotonic shear at RATES (1/s) to LADDER_STRAIN: the converged rate, its cost
+	$(PYTHON) analysis/rate_ladder.py --run $(RUNS)/$(EXP) --config $(EXPERIMENTS)/$(EXP).json \
+	  --bin $(BUILD)/bin --rates "$(RATES)" --strain $(LADDER_STRAIN)
 
 # The cyclic stage from the same consolidated state continued until initial liquefaction (at
 # most LIQ_CYCLES cycles), for a specimen that does not liquefy within cyclic.cycles: its event

@@ -16,7 +16,8 @@ writes into --out (docs/reproduction/ for the paper run):
   stages.csv         stage, steps, wall time (s) and threads of every checkpoint's stage
   seeds.md           the anisotropy per specimen seed and its noise floor (make seeds), if any
   rate-check/, liquefaction-check/   the side checks' event records (and the rate check's
-                     comparison and half-rate series), where the run has them
+                     comparison and half-rate series, the rate ladder's table), where the run
+                     has them
 The output folder is replaced as a whole (written beside it, then renamed), so a failure
 never leaves a half-published result. Entries of the old folder that this script does not
 write (OWN below: other publications placed beside it, such as calibration/ or modulus-quick/)
@@ -155,6 +156,8 @@ def main():
         # event records, the rate check's comparison and the half-rate stage's own series, so
         # their numbers in the report can be checked too.
         for check, files in (("rate-check", ("events.jsonl", "rate_check.md")),
+                             (os.path.join("rate-check", "ladder"),
+                              ("events.jsonl", "ladder.md", "ladder.csv")),
                              ("liquefaction-check", ("events.jsonl",))):
             for name in files:
                 source = os.path.join(run, check, name)

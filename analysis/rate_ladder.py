@@ -1,0 +1,181 @@
+#!/usr/bin/env python3
+"""Monotonic rate ladder: which loading rate has converged, and what it costs.
+
+`make rate-ladder EXP=<name>` shears the experiment's consolidated specimen
+(runs/<name>/consolidated.h5) monotonically in the positive direction to a common strain
+(LADDER_STRAIN, default 5 %) at each rate of a ladder (RATES, default 10 5 2 1 1/s), and once
+more at the fastest rate with numerics.dt_factor 5 % larger, a change that should not matter:
+its difference is the chaos floor. Runs go two at a time, one thread each; a checkpoint that is
+already there is reused (runs/<name>/rate-check/ladder/mono_<rate>.h5). Each rate is compared
+with the next slower one on a strain grid (rate_check.curve_error: RMS of the tau and p'
+differences over the slower run's peak |tau|, the larger of the two). A rate is converged as far
+as the ladder can tell when that error lies within the floor. Written: ladder.md and ladder.csv
+beside the checkpoints, with each run's steps and stage time (from the checkpoint's own
+lineage), largest inertial number and the state at the common strain.
+"""
+import argparse
+import csv
+import json
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import rate_check  # noqa: E402
+import report  # noqa: E402
+
+
+def rate_name(rate):
+    return f"{rate:g}".replace(".", "p")
+
+
+def wanted_runs(rates, dt_factor):
+    """(name, overrides) of every run of the ladder: one per rate, then the replica."""
+    runs = [(f"mono_{rate_name(r)}", [f"monotonic.strain_rate={r!r}"]) for r in rates]
+    runs.append((f"mono_{rate_name(rates[0])}_replica",
+                 [f"monotonic.strain_rate={rates[0]!r}", f"numerics.dt_factor={dt_factor * 1.05!r}"]))
+    return runs
+
+
+def run_in_pairs(commands, jobs=2):
+    """Runs the commands, `jobs` at a time, and fails if any fails."""
+    pending = list(commands)
+    running = []
+    failed = []
+    while pending or running:
+        while pending and len(running) < jobs:
+            command = pending.pop(0)
+            print("rate_ladder: " + " ".join(command), file=sys.stderr, flush=True)
+            running.append((command, subprocess.Popen(command)))
+        time.sleep(0.2)
+        for entry in [e for e in running if e[1].poll() is not None]:
+            running.remove(entry)
+            if entry[1].returncode != 0:
+                failed.append(entry[0])
+    if failed:
+        raise SystemExit("rate_ladder: failed: " + " ".join(failed[0]))
+
+
+def ladder_rows(rates, curves, costs):
+    """One row per rate, fastest first: the error against the next slower rate (None for the
+    slowest) and the run's cost; `curves` and `costs` are keyed by rate, plus "replica"."""
+    floor = rate_check.curve_error(curves[rates[0]], curves["replica"])["error"]
+    rows = []
+    for i, rate in enumerate(rates):
+        c = curves[rate]
+        row = {"rate_per_s": rate, "steps": costs[rate].get("steps"),
+               "stage_s": costs[rate].get("wall_s"),
+               "max_inertial_number": float(np.nanmax(c["inertial_number"]))
+               if "inertial_number" in c else None,
+               "strain_end": float(abs(c["strain_zx"][-1] - c["strain_zx"][0])),
+               "p_end_kPa": float(c["p"][-1]) * report.KPA,
+               "tau_end_kPa": float(c["tau"][-1]) * report.KPA,
+               "error_vs_slower": None, "floor": floor, "within_floor": None}
+        if i + 1 < len(rates):
+            error = rate_check.curve_error(curves[rates[i + 1]], c)["error"]
+            row["error_vs_slower"] = error
+            row["within_floor"] = error <= floor
+        rows.append(row)
+    return rows
+
+
+def markdown(rows, strain, source):
+    lines = [
+        f"The monotonic shear after consolidation (`{source}`) to γ = {100 * strain:g} % at each "
+        "rate of the ladder, one thread per run; each rate compared with the next slower one "
+        "(RMS of the τ and p′ differences on a strain grid over the slower run's peak |τ|, the "
+        "larger of the two), and the fastest with a replica at numerics.dt_factor × 1.05 "
+        f"(the chaos floor: {rows[0]['floor']:.3f}).",
+        "",
+        "| rate (1/s) | steps | stage time (s) | max inertial number | p′ at the end (kPa) | "
+        "τ at the end (kPa) | error against the next slower rate | within the floor |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        within = "" if r["within_floor"] is None else ("yes" if r["within_floor"] else "no")
+        lines.append(
+            f"| {r['rate_per_s']:g} | {report.num(r['steps'], ',d')} | "
+            f"{report.num(r['stage_s'], '.0f')} | {report.num(r['max_inertial_number'], '.1e')} | "
+            f"{r['p_end_kPa']:.1f} | {r['tau_end_kPa']:.1f} | "
+            f"{report.num(r['error_vs_slower'], '.3f')} | {within} |")
+    converged = [r for r in rows if r["within_floor"]]
+    lines += ["", (f"The fastest rate within the floor: {converged[0]['rate_per_s']:g} 1/s."
+                   if converged else
+                   "No rate of the ladder is within the floor of the next slower one: the "
+                   "converged rate lies below the slowest rate measured.")]
+    return "\n".join(lines) + "\n"
+
+
+def write_atomically(path, text):
+    tmp = path + ".tmp"
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--run", required=True, help="run folder (runs/<exp>) with consolidated.h5")
+    ap.add_argument("--config", required=True, help="the experiment's JSON file")
+    ap.add_argument("--bin", required=True, help="folder of the stage and tool executables")
+    ap.add_argument("--rates", default="10 5 2 1", help="shear rates in 1/s (default: 10 5 2 1)")
+    ap.add_argument("--strain", type=float, default=0.05, help="common strain (default 0.05)")
+    ap.add_argument("--jobs", type=int, default=2, help="runs at a time (default 2)")
+    args = ap.parse_args()
+
+    try:
+        rates = sorted({float(r) for r in args.rates.replace(",", " ").split()}, reverse=True)
+    except ValueError:
+        raise SystemExit(f"rate_ladder: --rates must list numbers, got '{args.rates}'")
+    if len(rates) < 2 or rates[-1] <= 0 or not 0 < args.strain <= 0.5:
+        raise SystemExit("rate_ladder: needs at least two positive rates and 0 < --strain <= 0.5")
+    source = os.path.join(args.run, "consolidated.h5")
+    if not os.path.exists(source):
+        raise SystemExit(f"rate_ladder: {source} is missing (run the experiment's consolidation)")
+    with open(args.config, encoding="utf-8") as f:
+        dt_factor = float(json.load(f).get("numerics", {}).get("dt_factor", 0.8))
+    out_dir = os.path.join(args.run, "rate-check", "ladder")
+    os.makedirs(out_dir, exist_ok=True)
+    events = os.path.join(out_dir, "events.jsonl")
+    common = [f"monotonic.max_strain={args.strain!r}", "numerics.threads=1",
+              "numerics.share_cores=false"]
+    runs = wanted_runs(rates, dt_factor)
+    commands = []
+    for name, overrides in runs:
+        checkpoint = os.path.join(out_dir, name + ".h5")
+        if not os.path.exists(checkpoint):
+            command = [os.path.join(args.bin, "dem-shear"), "--config", args.config, "--in",
+                       source, "--out", checkpoint, "--monotonic", "+", "--events", events]
+            for o in common + overrides:
+                command += ["--set", o]
+            commands.append(command)
+    run_in_pairs(commands, args.jobs)
+
+    curves, costs = {}, {}
+    for (name, _), key in zip(runs, rates + ["replica"]):
+        checkpoint = os.path.join(out_dir, name + ".h5")
+        series = os.path.join(out_dir, name + ".series.csv")
+        lineage = os.path.join(out_dir, name + ".lineage.json")
+        subprocess.run([os.path.join(args.bin, "dem-series"), checkpoint, "--csv", series,
+                        "--json", lineage], check=True)
+        curves[key] = rate_check.segment_rows(series, "monotonic")
+        with open(lineage, encoding="utf-8") as f:
+            event = json.load(f)["events"][-1]  # the stage that wrote the checkpoint
+        costs[key] = {"steps": event.get("steps"), "wall_s": event.get("wall_s")}
+    rows = ladder_rows(rates, curves, costs)
+    text = markdown(rows, args.strain, os.path.relpath(source, args.run))
+    write_atomically(os.path.join(out_dir, "ladder.md"), text)
+    with open(os.path.join(out_dir, "ladder.csv.tmp"), "w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    os.replace(os.path.join(out_dir, "ladder.csv.tmp"), os.path.join(out_dir, "ladder.csv"))
+    print(text, end="")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
