@@ -144,15 +144,16 @@ def main():
               "numerics.share_cores=false"]
     runs = wanted_runs(rates, dt_factor)
     commands = []
-    for name, overrides in runs:
+    for (name, overrides), rate in zip(runs, rates + [rates[0]]):
         checkpoint = os.path.join(out_dir, name + ".h5")
         if not os.path.exists(checkpoint):
             command = [os.path.join(args.bin, "dem-shear"), "--config", args.config, "--in",
                        source, "--out", checkpoint, "--monotonic", "+", "--events", events]
             for o in common + overrides:
                 command += ["--set", o]
-            commands.append(command)
-    run_in_pairs(commands, args.jobs)
+            commands.append((rate, command))
+    # The slowest rate first: its run is the longest, so it sets the ladder's span.
+    run_in_pairs([c for _, c in sorted(commands, key=lambda rc: rc[0])], args.jobs)
 
     curves, costs = {}, {}
     for (name, _), key in zip(runs, rates + ["replica"]):
