@@ -411,14 +411,24 @@ def format_cell(value):
     return str(value)
 
 
+def numeric(value):
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def plot(rows, keys, root):
+    """summary.png: each quantity against the first varied key, one line per value of the
+    second. Points whose first key is missing or not a number (listed points that vary other
+    keys) are in the table only; with none left there is no figure."""
+    x_key = keys[0].split(".")[-1]
+    rows = [r for r in rows if numeric(r.get(x_key))]
+    if not rows:
+        return
     try:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
         return
-    x_key = keys[0].split(".")[-1]
     line_key = keys[1].split(".")[-1] if len(keys) > 1 else None
     quantities = [("e0", "e before consolidation"), ("Z_consolidated", "Z after consolidation"),
                   ("N_L_cycles", "cycles to initial liquefaction"),

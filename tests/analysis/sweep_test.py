@@ -164,6 +164,19 @@ class SweepTest(unittest.TestCase):
         self.assertIsNone(sweep.recovered_reversals(summary))
         self.assertIsNone(sweep.reversal_text(None))
 
+    def test_points_without_a_number_for_the_first_key_stay_out_of_the_figure(self):
+        rows = [{"walls": True, "e0": 0.74}, {"walls": False, "e0": 0.75},
+                {"generation_mu": 0.1, "e0": 0.72}]
+        sweep.plot(rows, ["specimen.walls", "specimen.generation_mu"], self.root)
+        self.assertFalse(os.path.exists(os.path.join(self.root, "summary.png")))
+        rows += [{"walls": 0.5, "e0": 0.73}]
+        sweep.plot(rows, ["specimen.walls", "specimen.generation_mu"], self.root)
+        try:
+            import matplotlib  # noqa: F401
+        except ImportError:
+            return
+        self.assertTrue(os.path.exists(os.path.join(self.root, "summary.png")))
+
     def test_bad_sweep_files_are_refused_with_one_line(self):
         cases = [
             ({"experiment": "tiny"}, "grid"),
