@@ -125,11 +125,13 @@ rate-check: build ## EXP's cyclic and monotonic stages again at half the rate, a
 # The monotonic shear after consolidation at each rate of RATES (1/s) to LADDER_STRAIN, two
 # runs at a time: each rate against the next slower one and the fastest against its chaos floor
 # (runs/<exp>/rate-check/ladder/ladder.md, in the report). Paper scale, default ladder: about
-# 25 min on 2 cores.
+# 25 min on 2 cores. LADDER_RUN names another folder with a consolidated.h5, such as a sweep
+# point's (runs/quick-widening/walls_true), sheared with EXP's settings.
 RATES ?= 10 5 2 1
 LADDER_STRAIN ?= 0.05
+LADDER_RUN ?= $(RUNS)/$(EXP)
 rate-ladder: build ## EXP's monotonic shear at RATES (1/s) to LADDER_STRAIN: the converged rate, its cost
-	$(PYTHON) analysis/rate_ladder.py --run $(RUNS)/$(EXP) --config $(EXPERIMENTS)/$(EXP).json \
+	$(PYTHON) analysis/rate_ladder.py --run $(LADDER_RUN) --config $(EXPERIMENTS)/$(EXP).json \
 	  --bin $(BUILD)/bin --rates "$(RATES)" --strain $(LADDER_STRAIN)
 
 # The cyclic stage from the same consolidated state continued until initial liquefaction (at
