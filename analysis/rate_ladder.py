@@ -36,7 +36,8 @@ def wanted_runs(rates, dt_factor):
     """(name, overrides) of every run of the ladder: one per rate, then the replica."""
     runs = [(f"mono_{rate_name(r)}", [f"monotonic.strain_rate={r!r}"]) for r in rates]
     runs.append((f"mono_{rate_name(rates[0])}_replica",
-                 [f"monotonic.strain_rate={rates[0]!r}", f"numerics.dt_factor={dt_factor * 1.05!r}"]))
+                 [f"monotonic.strain_rate={rates[0]!r}",
+                  f"numerics.dt_factor={dt_factor * 1.05!r}"]))
     return runs
 
 
@@ -80,6 +81,12 @@ def ladder_rows(rates, curves, costs):
             row["within_floor"] = error <= floor
         rows.append(row)
     return rows
+
+
+def other_strains(rows, strain, tolerance=2e-3):
+    """The rates whose run ended away from the ladder's strain: a checkpoint left by a ladder
+    with another LADDER_STRAIN, which would be compared over a different range."""
+    return [r["rate_per_s"] for r in rows if abs(r["strain_end"] - strain) > tolerance]
 
 
 def markdown(rows, strain, source):
@@ -167,6 +174,11 @@ def main():
             event = json.load(f)["events"][-1]  # the stage that wrote the checkpoint
         costs[key] = {"steps": event.get("steps"), "wall_s": event.get("wall_s")}
     rows = ladder_rows(rates, curves, costs)
+    stale = other_strains(rows, args.strain)
+    if stale:
+        raise SystemExit(f"rate_ladder: the runs at {', '.join(f'{r:g}' for r in stale)} 1/s in "
+                         f"{out_dir} end away from --strain {args.strain:g}: remove them, or "
+                         "ask for the strain they were made with")
     text = markdown(rows, args.strain, os.path.relpath(source, args.run))
     write_atomically(os.path.join(out_dir, "ladder.md"), text)
     with open(os.path.join(out_dir, "ladder.csv.tmp"), "w", newline="", encoding="utf-8") as f:

@@ -45,6 +45,12 @@ class RateLadder(unittest.TestCase):
         self.assertIn("The fastest rate within the floor: 5 1/s.",
                       rate_ladder.markdown(rows, 0.05, "consolidated.h5"))
 
+    def test_a_run_to_another_strain_is_named(self):
+        rows = [{"rate_per_s": 10.0, "strain_end": 0.05}, {"rate_per_s": 5.0, "strain_end": 0.1},
+                {"rate_per_s": 2.0, "strain_end": 0.0499}]
+        self.assertEqual(rate_ladder.other_strains(rows, 0.05), [5.0])
+        self.assertEqual(rate_ladder.other_strains(rows[:1], 0.05), [])
+
 
 if __name__ == "__main__":
     unittest.main()
