@@ -27,6 +27,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 
 import numpy as np
 
@@ -77,15 +78,23 @@ def run(command):
     subprocess.run(command, check=True)
 
 
-def run_side_by_side(commands):
-    """Runs the commands at once and fails if any fails (the stages share the cores)."""
-    processes = []
-    for command in commands:
-        print("rate_check: " + " ".join(command), file=sys.stderr, flush=True)
-        processes.append((command, subprocess.Popen(command)))
-    failed = [c for c, p in processes if p.wait() != 0]
+def run_side_by_side(commands, jobs=None, tag="rate_check"):
+    """Runs the commands, at most `jobs` at a time (all at once by default: the stages share
+    the cores), and fails if any fails."""
+    jobs = jobs or max(1, len(commands))
+    pending, running, failed = list(commands), [], []
+    while pending or running:
+        while pending and len(running) < jobs:
+            command = pending.pop(0)
+            print(f"{tag}: " + " ".join(command), file=sys.stderr, flush=True)
+            running.append((command, subprocess.Popen(command)))
+        time.sleep(0.2)
+        for entry in [e for e in running if e[1].poll() is not None]:
+            running.remove(entry)
+            if entry[1].returncode != 0:
+                failed.append(entry[0])
     if failed:
-        raise SystemExit("rate_check: failed: " + " ".join(failed[0]))
+        raise SystemExit(f"{tag}: failed: " + " ".join(failed[0]))
 
 
 def curve_error(reference, other, points=500):

@@ -19,7 +19,6 @@ import json
 import os
 import subprocess
 import sys
-import time
 
 import numpy as np
 
@@ -39,25 +38,6 @@ def wanted_runs(rates, dt_factor):
                  [f"monotonic.strain_rate={rates[0]!r}",
                   f"numerics.dt_factor={dt_factor * 1.05!r}"]))
     return runs
-
-
-def run_in_pairs(commands, jobs=2):
-    """Runs the commands, `jobs` at a time, and fails if any fails."""
-    pending = list(commands)
-    running = []
-    failed = []
-    while pending or running:
-        while pending and len(running) < jobs:
-            command = pending.pop(0)
-            print("rate_ladder: " + " ".join(command), file=sys.stderr, flush=True)
-            running.append((command, subprocess.Popen(command)))
-        time.sleep(0.2)
-        for entry in [e for e in running if e[1].poll() is not None]:
-            running.remove(entry)
-            if entry[1].returncode != 0:
-                failed.append(entry[0])
-    if failed:
-        raise SystemExit("rate_ladder: failed: " + " ".join(failed[0]))
 
 
 def ladder_rows(rates, curves, costs):
@@ -160,7 +140,8 @@ def main():
                 command += ["--set", o]
             commands.append((rate, command))
     # The slowest rate first: its run is the longest, so it sets the ladder's span.
-    run_in_pairs([c for _, c in sorted(commands, key=lambda rc: rc[0])], args.jobs)
+    rate_check.run_side_by_side([c for _, c in sorted(commands, key=lambda rc: rc[0])],
+                                args.jobs, tag="rate_ladder")
 
     curves, costs = {}, {}
     for (name, _), key in zip(runs, rates + ["replica"]):
