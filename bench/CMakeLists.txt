@@ -7,3 +7,6 @@ target_link_libraries(dem-stress-dt PRIVATE dem_pipeline CLI11::CLI11)
 add_executable(dem-host-check host_check.cpp)
 find_package(Threads REQUIRED)
 target_link_libraries(dem-host-check PRIVATE CLI11::CLI11 Threads::Threads)
+# The two-grain restitution and energy against the time step (docs/reliability.md).
+add_executable(dem-restitution restitution_table.cpp)
+target_link_libraries(dem-restitution PRIVATE dem_engine CLI11::CLI11)

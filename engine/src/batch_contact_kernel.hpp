@@ -108,13 +108,16 @@ struct Input {
   V3 x1, v1, w1, x2, v2, w2;  // particle 2 seen through its image
   vd r1, r2, sqrt_mass, rbar;
   V3 shear_force, rolling_moment, old_normal;  // stored history
+  vd own_rate;                                 // stored history (damped laws)
   vm active;                                   // history was active
+  vm touch;                                    // overlapping now
 };
 
 struct Output {
   V3 force, moment1, moment2, shear_force, rolling_moment, normal;
-  vd normal_spring;
+  vd normal_spring, own_rate;
   vm slip, rolling_slip;
+  vm released;  // apart now after touching, with a release impulse in `force`
   vd slip_heat, rolling_heat, damping_heat;  // J (Track only)
 };
 
@@ -197,6 +200,15 @@ DEM_INLINE void evaluate(const Coefficients& k, double dt_s, const Input& in, Ou
 
   const vd dn = normal_rate * dt;
   const vd activation = select(in.active, one, select(dn < vd{}, vmin(one, overlap / -dn), one));
+  // The step boundary (ContactLaw::boundary_spring): a contact that began within this step,
+  // or one that ended within it (apart now, active last step).
+  const vm began = in.touch & ~in.active & (dn < vd{}) & (overlap <= -dn);
+  const vm released = ~in.touch & in.active & (dn > vd{}) & (-overlap <= dn);
+  const vm boundary = began | released;
+  const vd delta_half = fma(half, dn, overlap);
+  const vd speed_dt = select(boundary, select(began, -dn, dn), one);
+  const vd fn_boundary =
+      select(boundary, half * splat(k.kn) * delta_half * delta_half / speed_dt, vd{});
   const Transport transport(in.old_normal, n, mean_spin * dt);
   const V3 fs_old = select(in.active, transport.apply(in.shear_force), zero3());
   const vd fn_spring = splat(k.kn) * overlap;
@@ -214,23 +226,50 @@ DEM_INLINE void evaluate(const Coefficients& k, double dt_s, const Input& in, Ou
     out.rolling_moment = zero3();
     out.rolling_slip = vm{};
   }
-  vd fn_damp{};
+  vd fn_damp{}, fn_boundary_damp{}, centred{};
   V3 fs_damp = zero3();
+  // The released lanes carry only their boundary impulse.
+  const vd fn_held = select(in.touch, fn_spring, vd{});
   if constexpr (Dashpots) {
-    fn_damp = -splat(k.normal_damping) * in.sqrt_mass * normal_rate;
-    if (k.no_tension) fn_damp = select(fn_spring + fn_damp < vd{}, -fn_spring, fn_damp);
+    const vd c = splat(k.normal_damping) * in.sqrt_mass;
+    fn_boundary_damp = select(boundary, select(began, c, -c) * delta_half / dt, vd{});
+    if (k.no_tension) {
+      const vd fn_b = fn_boundary + fn_held;
+      fn_boundary_damp =
+          select(released & (fn_b + fn_boundary_damp < vd{}), -fn_b, fn_boundary_damp);
+    }
+    const vd inv_mass = one / (in.sqrt_mass * in.sqrt_mass);
+    const vd fn_known = fn_held + fn_boundary + fn_boundary_damp;
+    // NormalDashpot::centred_rate; a new contact that is not an impact is taken as held.
+    const vd held_rate = fma(dt * inv_mass, fma(-c, normal_rate, fn_spring), normal_rate);
+    const vd own_rate = select(in.active, in.own_rate, select(began, normal_rate, held_rate));
+    const vd push = half * dt * fn_known * inv_mass;
+    centred = (fma(half, normal_rate - own_rate, normal_rate) + push) /
+              fma(half * dt, splat(k.normal_damping) / in.sqrt_mass, one);
+    fn_damp = select(in.touch, -c * centred, vd{});
+    if (k.no_tension) fn_damp = select(fn_known + fn_damp < vd{}, -fn_known, fn_damp);
+    out.own_rate = select(in.touch, fma(dt * inv_mass, fn_known + fn_damp, normal_rate), vd{});
     fs_damp = (-splat(k.shear_damping) * in.sqrt_mass) * shear_velocity;
     if (k.slip_cut) fs_damp = select(out.slip, zero3(), fs_damp);
+  } else {
+    out.own_rate = vd{};
   }
+  out.released = released;
   if constexpr (Track) {
-    out.slip_heat = slip_heat;
-    out.rolling_heat = rolling_heat;
+    out.slip_heat = select(in.touch, slip_heat, vd{});
+    out.rolling_heat = select(in.touch, rolling_heat, vd{});
+    const vd shear_power = select(in.touch, dot(fs_damp, shear_velocity), vd{});
     out.damping_heat =
-        Dashpots ? -fma(fn_damp, normal_rate, dot(fs_damp, shear_velocity)) * dt : vd{};
+        Dashpots ? -fma(fn_damp, centred, fma(fn_boundary_damp, normal_rate, shear_power)) * dt
+                 : vd{};
   }
   out.normal = n;
   out.normal_spring = fn_spring;
-  out.force = fma(n, fn_spring + fn_damp, out.shear_force) + fs_damp;
+  const vd fn_total = fn_held + fn_boundary + fn_boundary_damp + fn_damp;
+  // A released lane's shear and rolling parts are those of a pair apart: none.
+  out.shear_force = select(in.touch, out.shear_force, zero3());
+  out.rolling_moment = select(in.touch, out.rolling_moment, zero3());
+  out.force = fma(n, fn_total, out.shear_force) + select(in.touch, fs_damp, zero3());
   const V3 q = cross(n, out.force);
   out.moment1 = fma(q, -l1, -out.rolling_moment);
   out.moment2 = fma(q, -l2, out.rolling_moment);

@@ -35,14 +35,24 @@ void ReferenceStepper::step() {
         if (cell_.periodic[0]) k.x() = -static_cast<int>(std::round(d.x() / cell_.lengths.x()));
         const Vec3 x2 = x_[j] + cell_.image_shift(k);
         const Vec3 v2 = v_[j] + cell_.image_velocity(k);
-        ContactKinematics kin;
-        double l1, l2;
-        if (!contact_kinematics({x_[i], v_[i], w_[i], p_.radius[i], p_.inv_mass[i]},
-                                {x2, v2, w_[j], p_.radius[j], p_.inv_mass[j]}, dt_, kin, l1, l2))
-          continue;
         const ContactKey key{p_.id[i], p_.id[j], k};
+        const auto known = history_.find(key);
+        const bool was_active = known != history_.end() && known->second.active;
+        if ((x2 - x_[i]).squaredNorm() >= std::pow(p_.radius[i] + p_.radius[j], 2) && !was_active)
+          continue;
+        ContactKinematics kin{Vec3::Zero(), 0.0, 0.0, Vec3::Zero(), Vec3::Zero(),
+                              0.0,          0.0, 0.0, dt_};
+        double l1, l2;
         ContactHistory h;
-        if (auto it = history_.find(key); it != history_.end()) h = it->second;
+        if (known != history_.end()) h = known->second;
+        if (!contact_kinematics({x_[i], v_[i], w_[i], p_.radius[i], p_.inv_mass[i]},
+                                {x2, v2, w_[j], p_.radius[j], p_.inv_mass[j]}, dt_, kin, l1, l2)) {
+          // Apart after touching: the release impulse along n (no moment), no history kept.
+          const Vec3 f = law.release(kin, h);
+          f_[i] -= f;
+          f_[j] += f;
+          continue;
+        }
         const ContactResult r = law.evaluate(kin, h);
         Vec3 m1, m2;
         contact_moments(kin.normal, l1, l2, r.force, r.rolling_moment, m1, m2);

@@ -431,6 +431,7 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
   pl.shear_force.resize(m);
   pl.rolling_moment.resize(m);
   pl.normal.resize(m);
+  pl.own_rate.resize(m);
   pl.flags.resize(m);
   pl.force.resize(m);
   pl.normal_spring.resize(m);
@@ -818,9 +819,11 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
     else
       for (int l = 0; l < lanes; ++l) flags[l] = pl.flags[pair[l]];
     in.active = -__builtin_convertvector(flags & uint8_t{pair_active}, vm);
-    // Separated now and without history: the stored results are the zeros the law would
-    // give, so the batch has nothing to do (build_pairs puts such pairs at a block's end).
-    if (none(touch | in.active)) continue;
+    const vm was_released = -__builtin_convertvector((flags & uint8_t{pair_released}) >> 3, vm);
+    // Separated now, without history and without a release impulse to clear: the stored
+    // results are the zeros the law would give, so the batch has nothing to do (build_pairs
+    // puts such pairs at a block's end).
+    if (none(touch | in.active | was_released)) continue;
     in.v1 = gather3(v, i);
     in.w1 = gather3(w, i);
     in.v2 = gather3(v, j);
@@ -835,10 +838,14 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
     in.shear_force = history(pl.shear_force);
     in.rolling_moment = history(pl.rolling_moment);
     in.old_normal = history(pl.normal);
+    if constexpr (Law::has_dashpots) in.own_rate = load_column(pl.own_rate.data(), g, pair, full);
+    in.touch = touch;
     Output out;
     evaluate<Law::has_rolling, Law::has_dashpots, Track>(coeff, dt, in, out);
 
-    auto kept = [&](const V3& a) { return select(touch, a, zero3()); };
+    // A released pair acts once more, along n, and keeps no history.
+    const vm acts = touch | out.released;
+    auto kept = [&](const V3& a) { return select(acts, a, zero3()); };
     auto put = [&](Vec3Columns& column, uint32_t at, const V3& a) {
       store_column(column.x.data(), at, a.x, count);
       store_column(column.y.data(), at, a.y, count);
@@ -848,6 +855,7 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
     put(pl.shear_force, g, kept(out.shear_force));
     put(pl.rolling_moment, g, kept(out.rolling_moment));
     put(pl.normal, g, kept(out.normal));
+    if constexpr (Law::has_dashpots) store_column(pl.own_rate.data(), g, out.own_rate, count);
     put(pl.force, g, force);
     store_column(pl.normal_spring.data(), g, select(touch, out.normal_spring, vd{}), count);
     if constexpr (!Inner) {
@@ -864,8 +872,9 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
         s[1].torque = Vec3(lane[6][l], lane[7][l], lane[8][l]);
       }
     }
-    const vm new_flags = touch & ((vm{} + int64_t{pair_active}) | (out.slip & int64_t{pair_slip}) |
-                                  (out.rolling_slip & int64_t{pair_rolling_slip}));
+    const vm new_flags = (out.released & int64_t{pair_released}) |
+                         (touch & ((vm{} + int64_t{pair_active}) | (out.slip & int64_t{pair_slip}) |
+                                   (out.rolling_slip & int64_t{pair_rolling_slip})));
     flags = __builtin_convertvector(new_flags, vb);
     if (full)
       std::memcpy(pl.flags.data() + g, &flags, lanes);
@@ -874,7 +883,7 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
 
     // Touching lanes only, in pair order: a separated pair adds nothing, not even a zero.
     uint32_t touching = 0;
-    for (int l = 0; l < count; ++l) touching |= static_cast<uint32_t>(touch[l] != 0) << l;
+    for (int l = 0; l < count; ++l) touching |= static_cast<uint32_t>(acts[l] != 0) << l;
     if constexpr (Inner) {
       const LaneQuads f(force), m1(moment1), m2(moment2);
       vq* force_sum = reinterpret_cast<vq*>(inner_force.data());
@@ -1110,6 +1119,17 @@ void System::add_affine_velocity(const Vec3& rate_change, double shear_change) {
     energy.boundary_work +=
         0.5 / p.inv_mass[i] * ((full_step + kick).squaredNorm() - full_step.squaredNorm());
     p.v[i] += kick;
+  }
+  // The kick is an imposed change of velocity, not the work of a force: each contact's own-rate
+  // prediction (ContactHistory::own_rate) moves with it, or the normal dashpot would read the
+  // jump as an acceleration by the other contacts and act on half of it again. Across a pair,
+  // image or wall pebble included, the field changes the rate by n . G l.
+  for (size_t c = 0; c < pairs.size(); ++c) {
+    if (!pairs.active(c)) continue;
+    const Vec3 l = p.x[pairs.p2[c]] + cell.image_shift(pairs.image[c]) - p.x[pairs.p1[c]];
+    Vec3 change = rate_change.cwiseProduct(l);
+    change.x() += shear_change * l.z();
+    pairs.own_rate[c] += pairs.normal[c].dot(change);
   }
 }
 

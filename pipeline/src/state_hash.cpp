@@ -61,7 +61,7 @@ std::string state_hash(const System& system) {
 std::string state_hash(const System& system, const std::vector<StoredContact>& contacts) {
   CanonicalStream s;
   // Bump the version tag whenever the stream layout changes: old hashes then cannot match.
-  s.tag("dem.state_hash.v1");
+  s.tag("dem.state_hash.v2");
 
   const Particles& p = system.particles;
   s.tag("particles");
@@ -108,6 +108,7 @@ std::string state_hash(const System& system, const std::vector<StoredContact>& c
     s.vec3(c.history.shear_force);
     s.vec3(c.history.rolling_moment);
     s.vec3(c.history.normal);
+    s.f64(c.history.own_rate);
     s.flag(c.history.active);
     s.flag(c.history.slip);
     s.flag(c.history.rolling_slip);

@@ -1,71 +1,89 @@
-// Two-sphere head-on impacts through the full System (neighbour list, kernel, integrator):
-// restitution, contact duration and maximum overlap against the linear spring-dashpot theory.
+// Two-sphere impacts through the full System (neighbour list, kernel, integrator): restitution,
+// contact duration and maximum overlap against the linear spring-dashpot theory, at the
+// production time step (numerics.dt_factor 0.8 of the critical estimate) and below it.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
+#include "dem/impact.hpp"
 #include "dem/measure.hpp"
 #include "scene_helpers.hpp"
 
 namespace dem {
 namespace {
 
-struct ImpactResult {
-  double restitution;
-  double duration;     // s
-  double max_overlap;  // m
-};
-
-ImpactResult impact(const Material& m, double r1, double r2, double v_rel,
-                    double steps_per_contact) {
-  System s = test::open_scene(m);
-  const double gap = 1e-7;
-  s.particles.add(0, Kind::grain, r1, m.density, Vec3(0, 0, 0), Vec3(0.5 * v_rel, 0, 0));
-  s.particles.add(1, Kind::grain, r2, m.density, Vec3(r1 + r2 + gap, 0, 0),
-                  Vec3(-0.5 * v_rel, 0, 0));
-  const double m1 = s.particles.mass[0], m2 = s.particles.mass[1];
-  const double mc = m1 * m2 / (m1 + m2);
-  const double tc = std::numbers::pi / std::sqrt(m.kn / mc);
-  s.numerics.dt = tc / steps_per_contact;
-  s.numerics.skin = 2e-6;
-  s.initialize();
-  int touching = 0;
-  double max_overlap = 0;
-  bool started = false;
-  for (int step = 0; step < 100000; ++step) {
-    s.compute_forces();
-    const bool active = s.pairs.size() > 0 && s.pairs.active(0);
-    if (active) {
-      started = true;
-      ++touching;
-      const double overlap = r1 + r2 - (s.particles.x[1] - s.particles.x[0]).norm();
-      max_overlap = std::max(max_overlap, overlap);
-    } else if (started) {
-      break;
-    }
-    s.advance();
-  }
-  const double v_after = s.particles.v[1].x() - s.particles.v[0].x();
-  return {v_after / v_rel, touching * s.numerics.dt, max_overlap};
+Material with_beta(double beta) {
+  Material m;
+  m.beta_n = m.beta_s = beta;
+  return m;
 }
 
-TEST(NormalImpact, RestitutionFollowsBeta) {
+TEST(NormalImpact, RestitutionFollowsBetaWhenResolvedFinely) {
   for (double beta : {0.0, 0.1, 0.45, 0.8}) {
-    Material m;
-    m.beta_n = m.beta_s = beta;
+    Impact c;
     // Heavy damping leaves a tiny rebound velocity: resolve the contact finer.
-    const ImpactResult r = impact(m, 9e-5, 9e-5, 0.1, beta > 0.5 ? 2000 : 200);
-    EXPECT_NEAR(r.restitution, test::theory_restitution(beta),
-                0.01 * test::theory_restitution(beta) + 1e-4)
-        << "beta " << beta;
+    c.steps_per_contact = beta > 0.5 ? 2000 : 200;
+    const ImpactSpread r = impact_over_phases(with_beta(beta), c, test::theory_restitution(beta));
+    EXPECT_LT(r.worst_error, 0.002) << "beta " << beta;
   }
   EXPECT_NEAR(test::theory_restitution(0.45), 0.2053, 1e-4);
 }
 
+// The oracle of the production step: e = exp(-pi beta / sqrt(1 - beta^2)) within 3 % at
+// dt_factor 0.8 and 2 % at 0.5, for equal grains of each size and the smallest against the
+// largest, head-on and oblique (a tangential speed of half the normal one, sliding at mu 0.36
+// for part of the contact), wherever in a step the contact starts.
+TEST(NormalImpact, RestitutionAtTheProductionStep) {
+  const double radii[][2] = {{7e-5, 7e-5}, {9e-5, 9e-5}, {1.15e-4, 1.15e-4}, {7e-5, 1.15e-4}};
+  for (double beta : {0.45, 0.1}) {
+    const double theory = test::theory_restitution(beta);
+    for (const auto& r : radii) {
+      for (double tangential : {0.0, 0.05}) {
+        for (double factor : {0.8, 0.5}) {
+          Impact c;
+          c.r1 = r[0];
+          c.r2 = r[1];
+          c.v_tangential = tangential;
+          c.dt_factor = factor;
+          const ImpactSpread s = impact_over_phases(with_beta(beta), c, theory);
+          EXPECT_LT(s.worst_error, factor > 0.6 ? 0.03 : 0.02)
+              << "beta " << beta << ", radii " << r[0] << " " << r[1] << ", tangential "
+              << tangential << " m/s, dt_factor " << factor << ", " << s.steps << " steps";
+        }
+      }
+    }
+  }
+}
+
+// Without dashpots the spring's impulse across the step boundary decides the energy: within
+// 1 % at dt_factor 0.8 and 1e-3 at 0.5, head-on and oblique (frictionless, so that nothing
+// else takes energy).
+TEST(NormalImpact, UndampedCollisionConservesEnergyAtTheProductionStep) {
+  Material m = test::undamped();
+  m.mu = 0.0;
+  for (const double r2 : {9e-5, 1.15e-4}) {
+    for (double tangential : {0.0, 0.05}) {
+      for (double factor : {0.8, 0.5}) {
+        Impact c;
+        c.r1 = 7e-5;
+        c.r2 = r2;
+        c.v_tangential = tangential;
+        c.dt_factor = factor;
+        const ImpactSpread s = impact_over_phases(m, c, 1.0);
+        EXPECT_LT(s.worst_energy_error, factor > 0.6 ? 0.01 : 1e-3)
+            << "r2 " << r2 << ", tangential " << tangential << ", dt_factor " << factor;
+      }
+    }
+  }
+}
+
 TEST(NormalImpact, ContactDurationMatchesDampedHalfPeriod) {
   Material m;  // beta = 0.45
-  const ImpactResult r = impact(m, 9e-5, 9e-5, 0.1, 200);
+  Impact c;
+  c.steps_per_contact = 200;
+  const ImpactResult r = impact(m, c);
   const double mass = sphere_mass(9e-5, m.density);
   const double omega0 = std::sqrt(m.kn / (0.5 * mass));
   const double tc = std::numbers::pi / (omega0 * std::sqrt(1 - m.beta_n * m.beta_n));
@@ -75,18 +93,21 @@ TEST(NormalImpact, ContactDurationMatchesDampedHalfPeriod) {
 }
 
 TEST(NormalImpact, UnequalSizesUseReducedMass) {
-  Material m;
-  m.beta_n = m.beta_s = 0.0;
-  const double r1 = 7e-5, r2 = 1.15e-4, v = 0.2;
-  const ImpactResult r = impact(m, r1, r2, v, 300);
-  const double m1 = sphere_mass(r1, m.density), m2 = sphere_mass(r2, m.density);
+  Material m = test::undamped();
+  Impact c;
+  c.r1 = 7e-5;
+  c.r2 = 1.15e-4;
+  c.v_normal = 0.2;
+  c.steps_per_contact = 300;
+  const ImpactResult r = impact(m, c);
+  const double m1 = sphere_mass(c.r1, m.density), m2 = sphere_mass(c.r2, m.density);
   const double mc = m1 * m2 / (m1 + m2);
   EXPECT_NEAR(r.restitution, 1.0, 1e-3);
-  EXPECT_NEAR(r.max_overlap, v * std::sqrt(mc / m.kn), 0.005 * v * std::sqrt(mc / m.kn));
+  const double peak = c.v_normal * std::sqrt(mc / m.kn);
+  EXPECT_NEAR(r.max_overlap, peak, 0.005 * peak);
   const double tc = std::numbers::pi * std::sqrt(mc / m.kn);
   EXPECT_NEAR(r.duration, tc, 0.01 * tc);
-  Material damped;
-  const ImpactResult rd = impact(damped, r1, r2, v, 300);
+  const ImpactResult rd = impact(Material{}, c);
   EXPECT_NEAR(rd.restitution, test::theory_restitution(0.45),
               0.01 * test::theory_restitution(0.45));
 }
@@ -94,7 +115,9 @@ TEST(NormalImpact, UnequalSizesUseReducedMass) {
 TEST(NormalImpact, NoTensionModeRestitutesMore) {
   Material m;
   m.dashpot_mode = DashpotMode::no_tension;
-  const ImpactResult r = impact(m, 9e-5, 9e-5, 0.1, 200);
+  Impact c;
+  c.steps_per_contact = 200;
+  const ImpactResult r = impact(m, c);
   EXPECT_GT(r.restitution, test::theory_restitution(0.45) + 0.01);
 }
 

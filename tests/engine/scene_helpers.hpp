@@ -8,13 +8,14 @@
 #include <stdexcept>
 #include <string>
 
+#include "dem/impact.hpp"
 #include "dem/system.hpp"
 
 namespace dem::test {
 
 // Coefficient of normal restitution of the linear spring-dashpot with damping ratio beta.
 inline double theory_restitution(double beta) {
-  return std::exp(-std::numbers::pi * beta / std::sqrt(1 - beta * beta));
+  return dem::theory_restitution(beta);
 }
 
 // An open (non-periodic) box big enough that its volume does not matter.

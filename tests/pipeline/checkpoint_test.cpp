@@ -307,7 +307,7 @@ TEST(Checkpoint, AnotherFormatVersionIsRefused) {
     f.close();
   }
   EXPECT_EQ(error_of([&] { read_checkpoint(path); }),
-            path + ": checkpoint format version 3, this build reads version 2");
+            path + ": checkpoint format version 4, this build reads version 3");
 }
 
 TEST(Checkpoint, ADatasetOfTheWrongShapeIsNamed) {

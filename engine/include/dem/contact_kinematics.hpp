@@ -25,15 +25,16 @@ DEM_INLINE PairConstants pair_constants(double r1, double inv_mass1, double r2, 
   return {std::sqrt(1.0 / (inv_mass1 + inv_mass2)), r1 * r2 / (r1 + r2)};
 }
 
-// Returns false when the spheres do not overlap. On success fills `k` and the lever arms
-// l1 = R1 - delta/2, l2 = R2 - delta/2.
+// Returns whether the spheres overlap. Fills `k` and the lever arms l1 = R1 - delta/2,
+// l2 = R2 - delta/2 either way (apart, delta < 0: what a contact's release needs), unless the
+// centres coincide.
 DEM_INLINE bool contact_kinematics(const BodyView& b1, const BodyView& b2,
                                    const PairConstants& constants, double dt, ContactKinematics& k,
                                    double& l1, double& l2) {
   const Vec3 d = b2.x - b1.x;
   const double reach = b1.radius + b2.radius;
   const double dist2 = d.squaredNorm();
-  if (dist2 >= reach * reach) return false;
+  if (!(dist2 > 0.0)) return false;
   const double dist = std::sqrt(dist2);
   k.normal = d * (1.0 / dist);
   k.overlap = reach - dist;
@@ -51,7 +52,7 @@ DEM_INLINE bool contact_kinematics(const BodyView& b1, const BodyView& b2,
   k.sqrt_effective_mass = constants.sqrt_effective_mass;
   k.effective_radius = constants.effective_radius;
   k.dt = dt;
-  return true;
+  return dist2 < reach * reach;
 }
 
 DEM_INLINE bool contact_kinematics(const BodyView& b1, const BodyView& b2, double dt,

@@ -18,15 +18,19 @@ struct ContactHistory {
   Vec3 shear_force = Vec3::Zero();     // N, linear shear force F_s^l (on 2), in the contact plane
   Vec3 rolling_moment = Vec3::Zero();  // N m, rolling moment M_r (on 2), perpendicular to n
   Vec3 normal = Vec3::Zero();          // unit normal at the last active step
-  bool active = false;                 // overlapping at the last evaluation
-  bool slip = false;                   // shear trial exceeded the slider limit last step
-  bool rolling_slip = false;           // rolling trial exceeded its slider limit last step
+  // m/s: the normal rate the pair would have at the next half step had only this contact's
+  // normal force acted on it (kept by damped laws only). What the pair's rate then really
+  // is, less this, is what the other forces did: the normal dashpot's rate prediction.
+  double own_rate = 0.0;
+  bool active = false;        // overlapping at the last evaluation
+  bool slip = false;          // shear trial exceeded the slider limit last step
+  bool rolling_slip = false;  // rolling trial exceeded its slider limit last step
 };
 
 // What the kinematics of one step give the law.
 struct ContactKinematics {
   Vec3 normal;                 // n, unit, from 1 to 2
-  double overlap;              // delta > 0 when touching (m)
+  double overlap;              // delta > 0 when touching, < 0 when apart (m)
   double normal_rate;          // relative normal velocity, > 0 when separating (m/s)
   Vec3 shear_velocity;         // relative tangential velocity of the contact point (m/s)
   Vec3 bend_rate;              // relative angular velocity without its twist part (rad/s)
@@ -44,7 +48,7 @@ struct ContactDissipation {
 };
 
 struct ContactResult {
-  Vec3 force;            // total force on 2 (N)
+  Vec3 force;            // total force on 2 (N): the law's, plus the step boundary's impulse
   Vec3 rolling_moment;   // model moment on 2 (N m)
   double normal_spring;  // F_n^l (N)
 };
@@ -98,16 +102,33 @@ struct LinearNormalSpring {
 struct NormalDashpot {
   double coefficient;  // 2 beta_n sqrt(k_n) (sqrt(N kg/m)): times sqrt(m_c) gives c_n
   bool no_tension;
-  // Dashpot force on 2 along n; may make the total tensile unless no_tension.
-  DEM_INLINE double force(double normal_rate, double sqrt_mass, double spring) const {
-    double f = -coefficient * sqrt_mass * normal_rate;
-    if (no_tension && spring + f < 0.0) f = -spring;
-    return f;
+  // The normal rate at the step's own time level, where the positions are, for a dashpot
+  // that acts on the mid-step rate would act on a rate half a step old: in a collision
+  // resolved by 10-20 steps that dissipates 10-30 % too much (docs/reliability.md). The
+  // estimate is the mid-step rate plus half a step of acceleration, split in two parts:
+  //  - what the other contacts did, taken from the last step: the rate now, less the rate
+  //    the contact's own force alone would have given (ContactHistory::own_rate);
+  //  - what this contact's own force does now, implicitly in its own dashpot (centred, as
+  //    the trapezoidal rule: stable at any step for a lone pair).
+  // At rest it is zero, for a lone pair it is the centred rate (r_{n-1/2} + r_{n+1/2})/2,
+  // and wherever the motion is smooth it is the mid-step rate to O(dt^2).
+  DEM_INLINE double centred_rate(double rate, double own_rate, double spring, double sqrt_mass,
+                                 double dt) const {
+    const double half_dt = 0.5 * dt;
+    const double own_push = half_dt * spring / (sqrt_mass * sqrt_mass);
+    return (rate + 0.5 * (rate - own_rate) + own_push) / (1.0 + half_dt * coefficient / sqrt_mass);
+  }
+  // Dashpot force on 2 along n at the centred rate.
+  DEM_INLINE double force(double centred_rate, double sqrt_mass) const {
+    return -coefficient * sqrt_mass * centred_rate;
   }
 };
 
 struct NoNormalDashpot {
-  DEM_INLINE double force(double, double, double) const { return 0.0; }
+  static constexpr double coefficient = 0.0;
+  static constexpr bool no_tension = false;
+  DEM_INLINE double centred_rate(double rate, double, double, double, double) const { return rate; }
+  DEM_INLINE double force(double, double) const { return 0.0; }
 };
 
 // Shrinks `value` onto the ball of radius `limit` when the trial leaves it; returns true then.
@@ -194,39 +215,112 @@ struct ContactLaw {
   ShearDamping shear_damping;
   Rolling rolling;
 
+  // The step boundary. The leap-frog samples the normal force once a step, as if it acted
+  // from half a step before to half a step after; a contact that starts or ends inside a step
+  // breaks that, and at 10-20 steps a collision the spring's impulse is then off by up to 3 %
+  // of the momentum change, the dashpot's (which jumps at contact) by far more. This is the
+  // force (N, along n) that puts the impulse right for a pair crossing the boundary at a
+  // steady rate: delta_half is the overlap at the edge of the sampling step's share of time
+  // (half a step before it), `speed` > 0 the rate of approach or separation. Between that
+  // edge and the contact's own start or end the spring gives k delta_half^2 / (2 speed) and the
+  // dashpot c delta_half (a dashpot's impulse over any time is c times the overlap's change);
+  // the sign of delta_half says whether the edge lies inside the contact or outside it. The
+  // dashpot part is returned separately, `into` = +1 entering and -1 leaving.
+  DEM_INLINE double boundary_spring(double delta_half, double speed_dt) const {
+    return 0.5 * normal.kn * delta_half * delta_half / speed_dt;
+  }
+  DEM_INLINE double boundary_dashpot(double delta_half, double sqrt_mass, double dt,
+                                     double into) const {
+    return into * normal_damping.coefficient * sqrt_mass * delta_half / dt;
+  }
+
   // One step of an overlapping contact (PFC order, physics.md 1.4). `h` carries the stored
   // state in and out; with Track, `d` gains the energy dissipated in this step.
   template <bool Track = false>
   DEM_INLINE ContactResult evaluate(const ContactKinematics& k, ContactHistory& h,
                                     ContactDissipation& d) const {
     const double dn = k.normal_rate * k.dt;  // normal increment (> 0 separating)
-    double activation = 1.0;                 // fraction of the step spent in overlap
+    const double fn_spring = normal.force(k.overlap);
+    double activation = 1.0;  // fraction of the step spent in overlap
+    double fn_boundary = 0.0, fn_boundary_damp = 0.0;
+    double own_rate = h.own_rate;
     if (!h.active) {
       h.shear_force.setZero();
       h.rolling_moment.setZero();
       if (dn < 0.0) activation = std::min(1.0, k.overlap / (-dn));
+      if (dn < 0.0 && k.overlap <= -dn) {
+        // It began within this step: an impact, on which nothing else is known to act.
+        const double delta_half = k.overlap + 0.5 * dn;
+        fn_boundary = boundary_spring(delta_half, -dn);
+        if constexpr (has_dashpots)
+          fn_boundary_damp = boundary_dashpot(delta_half, k.sqrt_effective_mass, k.dt, 1.0);
+        own_rate = k.normal_rate;
+      } else if constexpr (has_dashpots) {
+        // Found pressed (a packing read without history): taken as held by its neighbours,
+        // so that the dashpot acts on the mid-step rate.
+        own_rate = k.normal_rate + k.dt *
+                                       (fn_spring - normal_damping.coefficient *
+                                                        k.sqrt_effective_mass * k.normal_rate) /
+                                       (k.sqrt_effective_mass * k.sqrt_effective_mass);
+      }
     } else {
       const FrameTransport transport(h.normal, k.normal, k.mean_spin * k.dt);
       h.shear_force = transport.apply(h.shear_force);
       if constexpr (has_rolling) h.rolling_moment = transport.apply(h.rolling_moment);
     }
-    const double fn_spring = normal.force(k.overlap);
     h.slip = shear.template update<Track>(h.shear_force, k.shear_velocity * (activation * k.dt),
                                           fn_spring, d.slip);
     h.rolling_slip = rolling.template update<Track>(h.rolling_moment, k.bend_rate * k.dt,
                                                     k.effective_radius, fn_spring, d.rolling_slip);
-    const double fn_damp = normal_damping.force(k.normal_rate, k.sqrt_effective_mass, fn_spring);
+    const double fn_known = fn_spring + fn_boundary + fn_boundary_damp;
+    const double centred =
+        normal_damping.centred_rate(k.normal_rate, own_rate, fn_known, k.sqrt_effective_mass, k.dt);
+    double fn_damp = normal_damping.force(centred, k.sqrt_effective_mass);
+    if (normal_damping.no_tension && fn_known + fn_damp < 0.0) fn_damp = -fn_known;
     const Vec3 fs_damp = shear_damping.force(k.shear_velocity, k.sqrt_effective_mass, h.slip);
+    const double fn_total = fn_known + fn_damp;
     if constexpr (Track && has_dashpots)
-      d.damping -= (fn_damp * k.normal_rate + fs_damp.dot(k.shear_velocity)) * k.dt;
+      d.damping -=
+          (fn_damp * centred + fn_boundary_damp * k.normal_rate + fs_damp.dot(k.shear_velocity)) *
+          k.dt;
+    if constexpr (has_dashpots)
+      h.own_rate =
+          k.normal_rate + k.dt * fn_total / (k.sqrt_effective_mass * k.sqrt_effective_mass);
     h.normal = k.normal;
     h.active = true;
-    return {(fn_spring + fn_damp) * k.normal + h.shear_force + fs_damp, h.rolling_moment,
-            fn_spring};
+    return {fn_total * k.normal + h.shear_force + fs_damp, h.rolling_moment, fn_spring};
   }
   ContactResult evaluate(const ContactKinematics& k, ContactHistory& h) const {
     ContactDissipation unused;
     return evaluate<false>(k, h, unused);
+  }
+
+  // The step on which a contact is found apart (k.overlap <= 0, h active): the impulse its
+  // last sampled step did not account for (see boundary_spring), as a force on 2, and the end
+  // of its history. Nothing when the linear estimate says it ended before the last step
+  // (an overlap lost to a jump, not a separation within one step).
+  template <bool Track = false>
+  DEM_INLINE Vec3 release(const ContactKinematics& k, ContactHistory& h,
+                          ContactDissipation& d) const {
+    const double dn = k.normal_rate * k.dt;
+    double fn = 0.0;
+    if (dn > 0.0 && -k.overlap <= dn) {
+      const double delta_half = k.overlap + 0.5 * dn;
+      const double spring = boundary_spring(delta_half, dn);
+      double damp = 0.0;
+      if constexpr (has_dashpots) {
+        damp = boundary_dashpot(delta_half, k.sqrt_effective_mass, k.dt, -1.0);
+        if (normal_damping.no_tension && spring + damp < 0.0) damp = -spring;
+        if constexpr (Track) d.damping -= damp * k.normal_rate * k.dt;
+      }
+      fn = spring + damp;
+    }
+    h = ContactHistory{};
+    return fn * k.normal;
+  }
+  Vec3 release(const ContactKinematics& k, ContactHistory& h) const {
+    ContactDissipation unused;
+    return release<false>(k, h, unused);
   }
 };
 

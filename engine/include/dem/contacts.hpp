@@ -78,8 +78,15 @@ struct PairConstantColumns {
   }
 };
 
-// ContactHistory's flags, one byte per pair.
-enum PairFlag : uint8_t { pair_active = 1, pair_slip = 2, pair_rolling_slip = 4 };
+// ContactHistory's flags, one byte per pair; pair_released marks a pair whose last step gave
+// it a release impulse (ContactLaw::release) and no history: its stored results are cleared on
+// the next step.
+enum PairFlag : uint8_t {
+  pair_active = 1,
+  pair_slip = 2,
+  pair_rolling_slip = 4,
+  pair_released = 8
+};
 
 // Pairs are grouped for a force evaluation whose summation order does not depend on the
 // thread count. The particles (sorted along a space-filling curve) are cut into a fixed number
@@ -93,7 +100,8 @@ struct PairList {
   PairConstantColumns constants;
   // The contact history of each pair (ContactHistory, in columns; zero when not active).
   Vec3Columns shear_force, rolling_moment, normal;
-  std::vector<uint8_t> flags;  // PairFlag bits
+  std::vector<double> own_rate;  // m/s, ContactHistory::own_rate
+  std::vector<uint8_t> flags;    // PairFlag bits
   // Results of the last force evaluation, per pair (zero when not touching).
   Vec3Columns force;                  // N, total contact force on particle 2 (1 gets -force)
   std::vector<double> normal_spring;  // N, F_n^l
@@ -124,6 +132,7 @@ struct PairList {
     h.shear_force = shear_force[c];
     h.rolling_moment = rolling_moment[c];
     h.normal = normal[c];
+    h.own_rate = own_rate[c];
     h.active = flags[c] & pair_active;
     h.slip = flags[c] & pair_slip;
     h.rolling_slip = flags[c] & pair_rolling_slip;
@@ -133,6 +142,7 @@ struct PairList {
     shear_force.set(c, h.shear_force);
     rolling_moment.set(c, h.rolling_moment);
     normal.set(c, h.normal);
+    own_rate[c] = h.own_rate;
     flags[c] = static_cast<uint8_t>((h.active ? pair_active : 0) | (h.slip ? pair_slip : 0) |
                                     (h.rolling_slip ? pair_rolling_slip : 0));
   }

@@ -31,7 +31,7 @@
 
 namespace dem::pipeline {
 
-inline constexpr int64_t checkpoint_format_version = 2;
+inline constexpr int64_t checkpoint_format_version = 3;
 
 // What a checkpoint carries besides the System.
 struct CheckpointExtras {
