@@ -108,14 +108,14 @@ struct Input {
   V3 x1, v1, w1, x2, v2, w2;  // particle 2 seen through its image
   vd r1, r2, sqrt_mass, rbar;
   V3 shear_force, rolling_moment, old_normal;  // stored history
-  vd own_rate;                                 // stored history (damped laws)
+  vd own_momentum;                             // stored history (damped laws)
   vm active;                                   // history was active
   vm touch;                                    // overlapping now
 };
 
 struct Output {
   V3 force, moment1, moment2, shear_force, rolling_moment, normal;
-  vd normal_spring, own_rate;
+  vd normal_spring, own_momentum;
   vm slip, rolling_slip;
   vm released;  // apart now after touching, with a release impulse in `force`
   vd slip_heat, rolling_heat, damping_heat;  // J (Track only)
@@ -199,16 +199,25 @@ DEM_INLINE void evaluate(const Coefficients& k, double dt_s, const Input& in, Ou
   const vd mean_spin = half * dot(in.w1 + in.w2, n);
 
   const vd dn = normal_rate * dt;
-  const vd activation = select(in.active, one, select(dn < vd{}, vmin(one, overlap / -dn), one));
+  // New contacts and released ones, rare in a batch: their divisions only where there is one.
   // The step boundary (ContactLaw::boundary_spring): a contact that began within this step,
   // or one that ended within it (apart now, active last step).
-  const vm began = in.touch & ~in.active & (dn < vd{}) & (overlap <= -dn);
+  const vm fresh = in.touch & ~in.active;
   const vm released = ~in.touch & in.active & (dn > vd{}) & (-overlap <= dn);
-  const vm boundary = began | released;
-  const vd delta_half = fma(half, dn, overlap);
-  const vd speed_dt = select(boundary, select(began, -dn, dn), one);
-  const vd fn_boundary =
-      select(boundary, half * splat(k.kn) * delta_half * delta_half / speed_dt, vd{});
+  vd activation = one, fn_boundary{}, fn_boundary_damp{};  // the boundary's spring, dashpot
+  vm began{};
+  if (!none(fresh | released)) {
+    activation = select(fresh & (dn < vd{}), vmin(one, overlap / -dn), one);
+    began = fresh & (dn < vd{}) & (overlap <= -dn);
+    const vm boundary = began | released;
+    const vd delta_half = fma(half, dn, overlap);
+    const vd speed_dt = select(boundary, select(began, -dn, dn), one);
+    fn_boundary = select(boundary, half * splat(k.kn) * delta_half * delta_half / speed_dt, vd{});
+    if constexpr (Dashpots) {
+      const vd c = splat(k.normal_damping) * in.sqrt_mass;
+      fn_boundary_damp = select(boundary, select(began, c, -c) * delta_half / dt, vd{});
+    }
+  }
   const Transport transport(in.old_normal, n, mean_spin * dt);
   const V3 fs_old = select(in.active, transport.apply(in.shear_force), zero3());
   const vd fn_spring = splat(k.kn) * overlap;
@@ -226,33 +235,32 @@ DEM_INLINE void evaluate(const Coefficients& k, double dt_s, const Input& in, Ou
     out.rolling_moment = zero3();
     out.rolling_slip = vm{};
   }
-  vd fn_damp{}, fn_boundary_damp{}, centred{};
+  vd fn_damp{}, centred{};
   V3 fs_damp = zero3();
   // The released lanes carry only their boundary impulse.
   const vd fn_held = select(in.touch, fn_spring, vd{});
   if constexpr (Dashpots) {
     const vd c = splat(k.normal_damping) * in.sqrt_mass;
-    fn_boundary_damp = select(boundary, select(began, c, -c) * delta_half / dt, vd{});
     if (k.no_tension) {
       const vd fn_b = fn_boundary + fn_held;
       fn_boundary_damp =
           select(released & (fn_b + fn_boundary_damp < vd{}), -fn_b, fn_boundary_damp);
     }
-    const vd inv_mass = one / (in.sqrt_mass * in.sqrt_mass);
+    const vd mass = in.sqrt_mass * in.sqrt_mass;
+    const vd momentum = mass * normal_rate;
     const vd fn_known = fn_held + fn_boundary + fn_boundary_damp;
     // NormalDashpot::centred_rate; a new contact that is not an impact is taken as held.
-    const vd held_rate = fma(dt * inv_mass, fma(-c, normal_rate, fn_spring), normal_rate);
-    const vd own_rate = select(in.active, in.own_rate, select(began, normal_rate, held_rate));
-    const vd push = half * dt * fn_known * inv_mass;
-    centred = (fma(half, normal_rate - own_rate, normal_rate) + push) /
-              fma(half * dt, splat(k.normal_damping) / in.sqrt_mass, one);
+    const vd held = fma(dt, fma(-c, normal_rate, fn_spring), momentum);
+    const vd own = select(in.active, in.own_momentum, select(began, momentum, held));
+    centred = fma(half * dt, fn_known, fma(half, momentum - own, momentum)) /
+              (in.sqrt_mass * fma(half * dt, splat(k.normal_damping), in.sqrt_mass));
     fn_damp = select(in.touch, -c * centred, vd{});
     if (k.no_tension) fn_damp = select(fn_known + fn_damp < vd{}, -fn_known, fn_damp);
-    out.own_rate = select(in.touch, fma(dt * inv_mass, fn_known + fn_damp, normal_rate), vd{});
+    out.own_momentum = select(in.touch, fma(dt, fn_known + fn_damp, momentum), vd{});
     fs_damp = (-splat(k.shear_damping) * in.sqrt_mass) * shear_velocity;
     if (k.slip_cut) fs_damp = select(out.slip, zero3(), fs_damp);
   } else {
-    out.own_rate = vd{};
+    out.own_momentum = vd{};
   }
   out.released = released;
   if constexpr (Track) {

@@ -431,7 +431,7 @@ void System::build_pairs(const std::vector<StoredContact>* histories, bool stric
   pl.shear_force.resize(m);
   pl.rolling_moment.resize(m);
   pl.normal.resize(m);
-  pl.own_rate.resize(m);
+  pl.own_momentum.resize(m);
   pl.flags.resize(m);
   pl.force.resize(m);
   pl.normal_spring.resize(m);
@@ -838,7 +838,8 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
     in.shear_force = history(pl.shear_force);
     in.rolling_moment = history(pl.rolling_moment);
     in.old_normal = history(pl.normal);
-    if constexpr (Law::has_dashpots) in.own_rate = load_column(pl.own_rate.data(), g, pair, full);
+    if constexpr (Law::has_dashpots)
+      in.own_momentum = load_column(pl.own_momentum.data(), g, pair, full);
     in.touch = touch;
     Output out;
     evaluate<Law::has_rolling, Law::has_dashpots, Track>(coeff, dt, in, out);
@@ -855,7 +856,8 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
     put(pl.shear_force, g, kept(out.shear_force));
     put(pl.rolling_moment, g, kept(out.rolling_moment));
     put(pl.normal, g, kept(out.normal));
-    if constexpr (Law::has_dashpots) store_column(pl.own_rate.data(), g, out.own_rate, count);
+    if constexpr (Law::has_dashpots)
+      store_column(pl.own_momentum.data(), g, out.own_momentum, count);
     put(pl.force, g, force);
     store_column(pl.normal_spring.data(), g, select(touch, out.normal_spring, vd{}), count);
     if constexpr (!Inner) {
@@ -1120,16 +1122,17 @@ void System::add_affine_velocity(const Vec3& rate_change, double shear_change) {
         0.5 / p.inv_mass[i] * ((full_step + kick).squaredNorm() - full_step.squaredNorm());
     p.v[i] += kick;
   }
-  // The kick is an imposed change of velocity, not the work of a force: each contact's own-rate
-  // prediction (ContactHistory::own_rate) moves with it, or the normal dashpot would read the
+  // The kick is an imposed change of velocity, not the work of a force: each contact's own
+  // momentum (ContactHistory::own_momentum) moves with it, or the normal dashpot would read the
   // jump as an acceleration by the other contacts and act on half of it again. Across a pair,
-  // image or wall pebble included, the field changes the rate by n . G l.
+  // image or wall pebble included, the field changes the normal rate by n . G l.
   for (size_t c = 0; c < pairs.size(); ++c) {
     if (!pairs.active(c)) continue;
     const Vec3 l = p.x[pairs.p2[c]] + cell.image_shift(pairs.image[c]) - p.x[pairs.p1[c]];
     Vec3 change = rate_change.cwiseProduct(l);
     change.x() += shear_change * l.z();
-    pairs.own_rate[c] += pairs.normal[c].dot(change);
+    const double sqrt_mass = pairs.constants.sqrt_effective_mass[c];
+    pairs.own_momentum[c] += sqrt_mass * sqrt_mass * pairs.normal[c].dot(change);
   }
 }
 

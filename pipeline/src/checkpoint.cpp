@@ -215,8 +215,8 @@ void write_contents(File& f, const System& system, const std::vector<StoredConta
                 gather(m, [&](size_t c) { return contacts[c].history.rolling_moment; }));
   f.write_vec3s("/contacts/normal",
                 gather(m, [&](size_t c) { return contacts[c].history.normal; }));
-  f.write_vector("/contacts/own_rate",
-                 gather(m, [&](size_t c) { return contacts[c].history.own_rate; }));
+  f.write_vector("/contacts/own_momentum",
+                 gather(m, [&](size_t c) { return contacts[c].history.own_momentum; }));
   f.write_vector("/contacts/flags", flags);
 
   write_cell(f, "/cell", system.cell);
@@ -353,7 +353,7 @@ std::vector<StoredContact> read_contacts(const File& f) {
   const std::vector<Vec3> shear = f.read_vec3s("/contacts/shear_force", m);
   const std::vector<Vec3> rolling = f.read_vec3s("/contacts/rolling_moment", m);
   const std::vector<Vec3> normal = f.read_vec3s("/contacts/normal", m);
-  const std::vector<double> own_rate = f.read_vector<double>("/contacts/own_rate", m);
+  const std::vector<double> own_momentum = f.read_vector<double>("/contacts/own_momentum", m);
   const std::vector<uint8_t> flags = f.read_vector<uint8_t>("/contacts/flags", m);
   std::vector<StoredContact> contacts(m);
   for (size_t c = 0; c < m; ++c) {
@@ -365,7 +365,7 @@ std::vector<StoredContact> read_contacts(const File& f) {
     contacts[c].history.shear_force = shear[c];
     contacts[c].history.rolling_moment = rolling[c];
     contacts[c].history.normal = normal[c];
-    contacts[c].history.own_rate = own_rate[c];
+    contacts[c].history.own_momentum = own_momentum[c];
     contacts[c].history.active = flags[c] & flag_active;
     contacts[c].history.slip = flags[c] & flag_slip;
     contacts[c].history.rolling_slip = flags[c] & flag_rolling_slip;

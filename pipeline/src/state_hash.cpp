@@ -108,7 +108,7 @@ std::string state_hash(const System& system, const std::vector<StoredContact>& c
     s.vec3(c.history.shear_force);
     s.vec3(c.history.rolling_moment);
     s.vec3(c.history.normal);
-    s.f64(c.history.own_rate);
+    s.f64(c.history.own_momentum);
     s.flag(c.history.active);
     s.flag(c.history.slip);
     s.flag(c.history.rolling_slip);

@@ -4,9 +4,8 @@
 // grains exactly on the periodic boundary and a grain exactly at a wall surface. Each runs a few
 // hundred steps at 0.5 x the critical estimate with the stability guard every 50 steps and all
 // state finite; a physics oracle is checked where one exists. The collision oracles
-// (restitution, energy) do not hold to their tolerances at 0.5 x critical, where a contact lasts
-// only 13-31 steps: they are checked there loosely and tightly at a step that resolves the
-// contact (see the comments in the tests for the measured numbers).
+// (restitution, energy) hold at 0.5 x critical, where a contact lasts only 13-31 steps, and at
+// a step that resolves the contact (see the comments in the tests for the measured numbers).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -159,15 +158,13 @@ TEST(Extremes, ShearToNormalStiffnessRatioHundredthAndOne) {
     Material m;
     m.ks = ratio * m.kn;
     // Oblique binary collision: the normal restitution does not depend on k_s. At 0.5 x the
-    // critical estimate the contact lasts 18 (k_s/k_n = 0.01) or 31 (1) steps and the
-    // leap-frog dashpot, which sees the velocity half a step late, damps more than the theory:
-    // e comes out 5 % and 8 % low (measured 0.1949 and 0.1883 against 0.2053). The theory holds
-    // to 2 % once the contact is resolved (0.05 x critical: 190 and 310 steps; 0.1 x still
-    // misses by 2.9 % at k_s/k_n = 0.01).
+    // critical estimate the contact lasts 18 (k_s/k_n = 0.01) or 31 (1) steps; e comes out
+    // 0.2057 and 0.2054 against 0.2053 (0.19 % and 0.01 %), and at 0.05 x (190 and 310 steps)
+    // 0.2053 for both.
     const double e = test::theory_restitution(m.beta_n);
     const Collision coarse = binary_collision(m, 0.1, 0.05);
     if (HasFatalFailure()) return;
-    EXPECT_NEAR(coarse.normal_restitution, e, 0.10 * e) << coarse.contact_steps << " steps";
+    EXPECT_NEAR(coarse.normal_restitution, e, 0.02 * e) << coarse.contact_steps << " steps";
     const Collision c = binary_collision(m, 0.1, 0.05, 0.05);
     if (HasFatalFailure()) return;
     EXPECT_NEAR(c.normal_restitution, e, 0.02 * e) << c.contact_steps << " steps in contact";
@@ -240,13 +237,12 @@ TEST(Extremes, NoDampingConservesEnergyInAFrictionlessHeadOnCollision) {
   Material m = test::undamped();
   m.mu = 0.0;
   m.mu_r = 0.0;
-  // At 0.5 x the critical estimate (13 steps in contact) the leap-frog collision loses 0.77 %
-  // of the kinetic energy (contact onset and release fall between steps); the error falls as
-  // dt^1.5..2: 0.25 % at 0.25 x, 2.3e-4 at 0.1 x, 4e-7 at 0.05 x.
+  // At 0.5 x the critical estimate (13 steps in contact) the collision loses 1.5e-4 of the
+  // kinetic energy: the impulses across the step boundary (ContactLaw::boundary_spring) are
+  // exact for a steady rate only.
   const Collision coarse = binary_collision(m, 0.1, 0.0);
   if (HasFatalFailure()) return;
-  EXPECT_NEAR(coarse.kinetic_after, coarse.kinetic_before, 1e-2 * coarse.kinetic_before);
-  EXPECT_LE(coarse.kinetic_after, coarse.kinetic_before);
+  EXPECT_NEAR(coarse.kinetic_after, coarse.kinetic_before, 1e-3 * coarse.kinetic_before);
   const Collision c = binary_collision(m, 0.1, 0.0, 0.1);
   if (HasFatalFailure()) return;
   EXPECT_NEAR(c.kinetic_after, c.kinetic_before, 1e-3 * c.kinetic_before);

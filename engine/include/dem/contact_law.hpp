@@ -18,10 +18,11 @@ struct ContactHistory {
   Vec3 shear_force = Vec3::Zero();     // N, linear shear force F_s^l (on 2), in the contact plane
   Vec3 rolling_moment = Vec3::Zero();  // N m, rolling moment M_r (on 2), perpendicular to n
   Vec3 normal = Vec3::Zero();          // unit normal at the last active step
-  // m/s: the normal rate the pair would have at the next half step had only this contact's
-  // normal force acted on it (kept by damped laws only). What the pair's rate then really
-  // is, less this, is what the other forces did: the normal dashpot's rate prediction.
-  double own_rate = 0.0;
+  // N s: m_c r + dt F_n, the pair's relative normal momentum at the next half step had only
+  // this contact's normal force F_n acted on it (r: the normal rate; kept by damped laws
+  // only). What the pair's momentum then really is, less this, is what the other forces did:
+  // the normal dashpot's rate prediction uses it.
+  double own_momentum = 0.0;
   bool active = false;        // overlapping at the last evaluation
   bool slip = false;          // shear trial exceeded the slider limit last step
   bool rolling_slip = false;  // rolling trial exceeded its slider limit last step
@@ -105,18 +106,20 @@ struct NormalDashpot {
   // The normal rate at the step's own time level, where the positions are, for a dashpot
   // that acts on the mid-step rate would act on a rate half a step old: in a collision
   // resolved by 10-20 steps that dissipates 10-30 % too much (docs/reliability.md). The
-  // estimate is the mid-step rate plus half a step of acceleration, split in two parts:
-  //  - what the other contacts did, taken from the last step: the rate now, less the rate
-  //    the contact's own force alone would have given (ContactHistory::own_rate);
-  //  - what this contact's own force does now, implicitly in its own dashpot (centred, as
-  //    the trapezoidal rule: stable at any step for a lone pair).
-  // At rest it is zero, for a lone pair it is the centred rate (r_{n-1/2} + r_{n+1/2})/2,
-  // and wherever the motion is smooth it is the mid-step rate to O(dt^2).
-  DEM_INLINE double centred_rate(double rate, double own_rate, double spring, double sqrt_mass,
-                                 double dt) const {
-    const double half_dt = 0.5 * dt;
-    const double own_push = half_dt * spring / (sqrt_mass * sqrt_mass);
-    return (rate + 0.5 * (rate - own_rate) + own_push) / (1.0 + half_dt * coefficient / sqrt_mass);
+  // estimate is the mid-step rate r plus half a step of acceleration, in two parts:
+  //  - what the other contacts did, taken from the last step: the pair's momentum now, less
+  //    the momentum its own force alone would have given (ContactHistory::own_momentum);
+  //  - what this contact's own force does now, its dashpot implicit (centred, as the
+  //    trapezoidal rule: stable at any step for a lone pair).
+  // So m_c r_c = m_c r + (m_c r - own_momentum)/2 + dt (F_known - c r_c)/2, with F_known the
+  // spring and boundary forces. At rest r_c is zero, for a lone pair it is the centred rate
+  // (r_{n-1/2} + r_{n+1/2})/2, and wherever the motion is smooth it is r to O(dt^2). In
+  // momentum units it needs one division.
+  DEM_INLINE double centred_rate(double rate, double own_momentum, double known_force,
+                                 double sqrt_mass, double dt) const {
+    const double momentum = sqrt_mass * sqrt_mass * rate;
+    return (momentum + 0.5 * (momentum - own_momentum) + 0.5 * dt * known_force) /
+           (sqrt_mass * (sqrt_mass + 0.5 * dt * coefficient));
   }
   // Dashpot force on 2 along n at the centred rate.
   DEM_INLINE double force(double centred_rate, double sqrt_mass) const {
@@ -243,7 +246,7 @@ struct ContactLaw {
     const double fn_spring = normal.force(k.overlap);
     double activation = 1.0;  // fraction of the step spent in overlap
     double fn_boundary = 0.0, fn_boundary_damp = 0.0;
-    double own_rate = h.own_rate;
+    double own_momentum = h.own_momentum;
     if (!h.active) {
       h.shear_force.setZero();
       h.rolling_moment.setZero();
@@ -254,14 +257,13 @@ struct ContactLaw {
         fn_boundary = boundary_spring(delta_half, -dn);
         if constexpr (has_dashpots)
           fn_boundary_damp = boundary_dashpot(delta_half, k.sqrt_effective_mass, k.dt, 1.0);
-        own_rate = k.normal_rate;
+        own_momentum = k.sqrt_effective_mass * k.sqrt_effective_mass * k.normal_rate;
       } else if constexpr (has_dashpots) {
         // Found pressed (a packing read without history): taken as held by its neighbours,
         // so that the dashpot acts on the mid-step rate.
-        own_rate = k.normal_rate + k.dt *
-                                       (fn_spring - normal_damping.coefficient *
-                                                        k.sqrt_effective_mass * k.normal_rate) /
-                                       (k.sqrt_effective_mass * k.sqrt_effective_mass);
+        const double c = normal_damping.coefficient * k.sqrt_effective_mass;
+        own_momentum = k.sqrt_effective_mass * k.sqrt_effective_mass * k.normal_rate +
+                       k.dt * (fn_spring - c * k.normal_rate);
       }
     } else {
       const FrameTransport transport(h.normal, k.normal, k.mean_spin * k.dt);
@@ -273,8 +275,8 @@ struct ContactLaw {
     h.rolling_slip = rolling.template update<Track>(h.rolling_moment, k.bend_rate * k.dt,
                                                     k.effective_radius, fn_spring, d.rolling_slip);
     const double fn_known = fn_spring + fn_boundary + fn_boundary_damp;
-    const double centred =
-        normal_damping.centred_rate(k.normal_rate, own_rate, fn_known, k.sqrt_effective_mass, k.dt);
+    const double centred = normal_damping.centred_rate(k.normal_rate, own_momentum, fn_known,
+                                                       k.sqrt_effective_mass, k.dt);
     double fn_damp = normal_damping.force(centred, k.sqrt_effective_mass);
     if (normal_damping.no_tension && fn_known + fn_damp < 0.0) fn_damp = -fn_known;
     const Vec3 fs_damp = shear_damping.force(k.shear_velocity, k.sqrt_effective_mass, h.slip);
@@ -284,8 +286,8 @@ struct ContactLaw {
           (fn_damp * centred + fn_boundary_damp * k.normal_rate + fs_damp.dot(k.shear_velocity)) *
           k.dt;
     if constexpr (has_dashpots)
-      h.own_rate =
-          k.normal_rate + k.dt * fn_total / (k.sqrt_effective_mass * k.sqrt_effective_mass);
+      h.own_momentum =
+          k.sqrt_effective_mass * k.sqrt_effective_mass * k.normal_rate + k.dt * fn_total;
     h.normal = k.normal;
     h.active = true;
     return {fn_total * k.normal + h.shear_force + fs_damp, h.rolling_moment, fn_spring};

@@ -100,8 +100,8 @@ struct PairList {
   PairConstantColumns constants;
   // The contact history of each pair (ContactHistory, in columns; zero when not active).
   Vec3Columns shear_force, rolling_moment, normal;
-  std::vector<double> own_rate;  // m/s, ContactHistory::own_rate
-  std::vector<uint8_t> flags;    // PairFlag bits
+  std::vector<double> own_momentum;  // N s, ContactHistory::own_momentum
+  std::vector<uint8_t> flags;        // PairFlag bits
   // Results of the last force evaluation, per pair (zero when not touching).
   Vec3Columns force;                  // N, total contact force on particle 2 (1 gets -force)
   std::vector<double> normal_spring;  // N, F_n^l
@@ -132,7 +132,7 @@ struct PairList {
     h.shear_force = shear_force[c];
     h.rolling_moment = rolling_moment[c];
     h.normal = normal[c];
-    h.own_rate = own_rate[c];
+    h.own_momentum = own_momentum[c];
     h.active = flags[c] & pair_active;
     h.slip = flags[c] & pair_slip;
     h.rolling_slip = flags[c] & pair_rolling_slip;
@@ -142,7 +142,7 @@ struct PairList {
     shear_force.set(c, h.shear_force);
     rolling_moment.set(c, h.rolling_moment);
     normal.set(c, h.normal);
-    own_rate[c] = h.own_rate;
+    own_momentum[c] = h.own_momentum;
     flags[c] = static_cast<uint8_t>((h.active ? pair_active : 0) | (h.slip ? pair_slip : 0) |
                                     (h.rolling_slip ? pair_rolling_slip : 0));
   }

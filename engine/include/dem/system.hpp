@@ -70,7 +70,7 @@ class System {
   // Adds the homogeneous velocity field of a change of strain rates to every grain, so that
   // a new loading rate starts as affine motion instead of a wave from the boundaries.
   // rate_change: extension rates per axis (1/s); shear_change: engineering d(gamma)/dt (1/s)
-  // of a flow in x with gradient in z. The contacts' own-rate predictions move with the kick.
+  // of a flow in x with gradient in z. The contacts' own momenta move with the kick.
   void add_affine_velocity(const Vec3& rate_change, double shear_change);
 
   // Position along z of the specimen's centre (walls: mid-plane between them; else Lz/2).
