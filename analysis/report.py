@@ -68,6 +68,18 @@ def event_summary(tables, state, stage):
     return None
 
 
+def engine_versions(tables):
+    """The engine versions that ran the stages of every state's lineage, in order of first use."""
+    seen = []
+    for state in tables.states():
+        doc = tables.lineage(state) or {}
+        for event in doc.get("events") or []:
+            version = event.get("engine_version")
+            if version and version not in seen:
+                seen.append(version)
+    return seen
+
+
 def cycle_clock(rows):
     """Cycles elapsed at every sample: reversal k (1-based) is k/2 cycles, linear in step in
     between (the first quarter runs from the start to the first reversal). The stage loads
@@ -344,6 +356,11 @@ def main():
       "compression-positive; τ = τ_zx (> 0 resisting positive shear); γ = engineering γ_zx; "
       "“positive direction” = increasing γ = the unloading direction at the end of cyclic shear.")
     w("")
+    versions = engine_versions(tables)
+    if versions:
+        w("Engine version (`git describe` of the build, from the provenance events): "
+          + ", ".join(f"`{v}`" for v in versions) + ". Another engine gives other state hashes.")
+        w("")
     w("## Checkpoints")
     w("")
     w("Each row is the stage that wrote the checkpoint: its steps, wall time and share of the "
