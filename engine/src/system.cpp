@@ -776,7 +776,7 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
                  k.effective_radius.data(), pl.shear_force.x.data(), pl.shear_force.y.data(),
                  pl.shear_force.z.data(), pl.rolling_moment.x.data(), pl.rolling_moment.y.data(),
                  pl.rolling_moment.z.data(), pl.normal.x.data(), pl.normal.y.data(),
-                 pl.normal.z.data()})
+                 pl.normal.z.data(), pl.own_momentum.data()})
           __builtin_prefetch(c + ahead, 1);
         for (const double* c : std::initializer_list<const double*>{
                  pl.force.x.data(), pl.force.y.data(), pl.force.z.data(), pl.normal_spring.data()})
