@@ -100,6 +100,39 @@ TEST(CheckpointRestart, WallsContinueBitExactly) {
   expect_exact_restart(Boundary::walls, 2000, 0.25);
 }
 
+// A collision split by a checkpoint at each of its steps: the first step of the contact, the
+// own momentum of the normal dashpot's rate prediction and the release impulse on the step
+// after it (docs/design.md, "Collisions at the production step") continue bit for bit.
+TEST(CheckpointRestart, ACollisionSplitAtAnyStepContinuesBitExactly) {
+  ScratchDir dir;
+  System s;
+  s.cell.periodic = {false, false, false};
+  s.cell.lengths = Vec3(1e-2, 1e-2, 1e-2);
+  const double r = 9e-5, v = 0.1, gap = 3e-8;
+  s.particles.add(0, Kind::grain, r, s.material.density, Vec3(0, 0, 0), Vec3(0.5 * v, 0, 0));
+  s.particles.add(1, Kind::grain, r, s.material.density, Vec3(2 * r + gap, 2e-6, 0),
+                  Vec3(-0.5 * v, 0.02, 0));
+  s.numerics.skin = 2e-6;
+  s.numerics.dt = 0.8 * critical_time_step(s);
+  s.initialize();
+  const int steps = 40;  // the approach (about 3 steps), the contact (13) and the flight after
+  System uninterrupted = s;
+  uninterrupted.run(steps);
+  int touched = 0;
+  for (int split = 1; split < steps; ++split) {
+    System first = s;
+    first.run(split);
+    touched += first.pairs.size() > 0 && first.pairs.active(0);
+    const std::string path = dir.file("split" + std::to_string(split) + ".h5");
+    write_checkpoint(path, first, sample_extras());
+    LoadedCheckpoint loaded = read_checkpoint(path);
+    loaded.system.run(steps - split);
+    EXPECT_EQ(state_hash(loaded.system), state_hash(uninterrupted)) << "split at step " << split;
+    EXPECT_TRUE(loaded.system.particles.v == uninterrupted.particles.v) << "split " << split;
+  }
+  EXPECT_GT(touched, 8);  // the splits really fell inside the contact
+}
+
 TEST(Checkpoint, RoundTripsTheStateAndTheExtras) {
   ScratchDir dir;
   const std::string path = dir.file("state.h5");
