@@ -1,9 +1,10 @@
 // dem-restitution: the two-grain collision oracles against the time step. For each damping
-// ratio, pair of grain sizes, impact (head-on, or oblique with a tangential speed of half the
-// normal one) and numerics.dt_factor it runs eight impacts that start at different places
+// ratio, pair of grain sizes, impact (head-on; oblique, with a tangential speed of half the
+// normal one; rolling, the same with grain 2 spinning so that the contact point does not slide)
+// and numerics.dt_factor it runs eight impacts that start at different places
 // within a step (dem/impact.hpp) and prints, as a Markdown table, the steps a contact lasts
 // and the worst error of the normal restitution against exp(-pi beta / sqrt(1 - beta^2)); for
-// beta = 0 (frictionless) the worst error of the kinetic energy. docs/reliability.md holds its
+// beta = 0 (frictionless, no rolling resistance) the worst error of the kinetic energy. docs/reliability.md holds its
 // output.
 #include <CLI/CLI.hpp>
 #include <cstdio>
@@ -34,15 +35,17 @@ int main(int argc, char** argv) {
   for (double beta : {0.45, 0.1, 0.0}) {
     dem::Material m;
     m.beta_n = m.beta_s = beta;
-    if (beta == 0.0) m.mu = 0.0;  // nothing but the spring takes energy
+    if (beta == 0.0) m.mu = m.mu_r = 0.0;  // nothing but the spring takes energy
     for (const Pair& p : pairs) {
-      for (double tangential : {0.0, 0.05}) {
-        std::printf("| %.2f | %s | %s |", beta, p.name, tangential > 0 ? "oblique" : "head-on");
+      for (const char* kind : {"head-on", "oblique", "rolling"}) {
+        std::printf("| %.2f | %s | %s |", beta, p.name, kind);
         for (double f : factors) {
           dem::Impact c;
           c.r1 = p.r1;
           c.r2 = p.r2;
-          c.v_tangential = tangential;
+          if (kind[0] != 'h') c.v_tangential = 0.05;
+          // Rolling: grain 2 spins so that its contact point moves with grain 1's surface.
+          if (kind[0] == 'r') c.spin = c.v_tangential / c.r2;
           c.dt_factor = f;
           const dem::ImpactSpread s =
               dem::impact_over_phases(m, c, beta > 0 ? dem::theory_restitution(beta) : 1.0);

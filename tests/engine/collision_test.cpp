@@ -33,24 +33,27 @@ TEST(NormalImpact, RestitutionFollowsBetaWhenResolvedFinely) {
 
 // The oracle of the production step: e = exp(-pi beta / sqrt(1 - beta^2)) within 3 % at
 // dt_factor 0.8 and 2 % at 0.5, for equal grains of each size and the smallest against the
-// largest, head-on and oblique (a tangential speed of half the normal one, sliding at mu 0.36
-// for part of the contact), wherever in a step the contact starts.
+// largest, head-on, oblique (a tangential speed of half the normal one, sliding at mu 0.36 for
+// part of the contact) and rolling (the same, grain 2 spinning so that the contact point does
+// not slide), wherever in a step the contact starts.
 TEST(NormalImpact, RestitutionAtTheProductionStep) {
   const double radii[][2] = {{7e-5, 7e-5}, {9e-5, 9e-5}, {1.15e-4, 1.15e-4}, {7e-5, 1.15e-4}};
+  const char* kinds[] = {"head-on", "oblique", "rolling"};
   for (double beta : {0.45, 0.1}) {
     const double theory = test::theory_restitution(beta);
     for (const auto& r : radii) {
-      for (double tangential : {0.0, 0.05}) {
+      for (int kind = 0; kind < 3; ++kind) {
         for (double factor : {0.8, 0.5}) {
           Impact c;
           c.r1 = r[0];
           c.r2 = r[1];
-          c.v_tangential = tangential;
+          if (kind > 0) c.v_tangential = 0.05;
+          if (kind == 2) c.spin = c.v_tangential / c.r2;
           c.dt_factor = factor;
           const ImpactSpread s = impact_over_phases(with_beta(beta), c, theory);
           EXPECT_LT(s.worst_error, factor > 0.6 ? 0.03 : 0.02)
-              << "beta " << beta << ", radii " << r[0] << " " << r[1] << ", tangential "
-              << tangential << " m/s, dt_factor " << factor << ", " << s.steps << " steps";
+              << "beta " << beta << ", radii " << r[0] << " " << r[1] << ", " << kinds[kind]
+              << ", dt_factor " << factor << ", " << s.steps << " steps";
         }
       }
     }
@@ -58,22 +61,24 @@ TEST(NormalImpact, RestitutionAtTheProductionStep) {
 }
 
 // Without dashpots the spring's impulse across the step boundary decides the energy: within
-// 1 % at dt_factor 0.8 and 1e-3 at 0.5, head-on and oblique (frictionless, so that nothing
-// else takes energy).
+// 1 % at dt_factor 0.8 and 1e-3 at 0.5, head-on, oblique and rolling (frictionless and without
+// rolling resistance, so that nothing else takes energy).
 TEST(NormalImpact, UndampedCollisionConservesEnergyAtTheProductionStep) {
   Material m = test::undamped();
   m.mu = 0.0;
-  for (const double r2 : {9e-5, 1.15e-4}) {
-    for (double tangential : {0.0, 0.05}) {
+  m.mu_r = 0.0;
+  for (const double r2 : {7e-5, 9e-5, 1.15e-4}) {
+    for (int kind = 0; kind < 3; ++kind) {
       for (double factor : {0.8, 0.5}) {
         Impact c;
         c.r1 = 7e-5;
         c.r2 = r2;
-        c.v_tangential = tangential;
+        if (kind > 0) c.v_tangential = 0.05;
+        if (kind == 2) c.spin = c.v_tangential / c.r2;
         c.dt_factor = factor;
         const ImpactSpread s = impact_over_phases(m, c, 1.0);
         EXPECT_LT(s.worst_energy_error, factor > 0.6 ? 0.01 : 1e-3)
-            << "r2 " << r2 << ", tangential " << tangential << ", dt_factor " << factor;
+            << "r2 " << r2 << ", kind " << kind << ", dt_factor " << factor;
       }
     }
   }

@@ -19,6 +19,7 @@ struct Impact {
   double r1 = 9e-5, r2 = 9e-5;  // m
   double v_normal = 0.1;        // m/s, approach speed along the line of centres
   double v_tangential = 0.0;    // m/s, sliding speed of 2 past 1 (an oblique impact)
+  double spin = 0.0;            // rad/s, of grain 2 about z (with the tangential speed: rolling)
   // The time step: dt_factor times the scene's critical estimate (critical_time_step), or,
   // when steps_per_contact > 0, the undamped contact time pi sqrt(m_c / k_n) divided by it.
   double dt_factor = 0.8;
@@ -45,7 +46,7 @@ inline ImpactResult impact(const Material& m, const Impact& c) {
   s.particles.add(0, Kind::grain, c.r1, m.density, Vec3(0, 0, 0),
                   Vec3(0.5 * c.v_normal, -0.5 * c.v_tangential, 0));
   s.particles.add(1, Kind::grain, c.r2, m.density, Vec3(c.r1 + c.r2 + gap, 0, 0),
-                  Vec3(-0.5 * c.v_normal, 0.5 * c.v_tangential, 0));
+                  Vec3(-0.5 * c.v_normal, 0.5 * c.v_tangential, 0), Vec3(0, 0, c.spin));
   const double m1 = s.particles.mass[0], m2 = s.particles.mass[1];
   const double mc = m1 * m2 / (m1 + m2);
   s.numerics.skin = 2e-6;
