@@ -4,8 +4,8 @@
 // and numerics.dt_factor it runs eight impacts that start at different places
 // within a step (dem/impact.hpp) and prints, as a Markdown table, the steps a contact lasts
 // and the worst error of the normal restitution against exp(-pi beta / sqrt(1 - beta^2)); for
-// beta = 0 (frictionless, no rolling resistance) the worst error of the kinetic energy. docs/reliability.md holds its
-// output.
+// beta = 0 (frictionless, no rolling resistance) the worst error of the kinetic energy.
+// docs/reliability.md holds its output.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <string>

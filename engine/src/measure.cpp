@@ -107,6 +107,11 @@ Measurements measure(const System& s) {
   out.stress = sym;
   out.p = sym.trace() / 3.0;
   out.tau = -sym(0, 2);
+  if (mat.has_dashpots()) {
+    const Mat3 viscous = viscous_stress(s);
+    out.p_viscous = viscous.trace() / 3.0;
+    out.tau_viscous = -viscous(0, 2);
+  }
   if (s.walls.present()) {
     const double area = s.cell.lengths.x() * s.cell.lengths.y();
     const Vec3& ft = s.walls.top().force_on_wall;
@@ -152,8 +157,9 @@ namespace dem {
 
 // Particle form of Love-Weber, sigma = -(1/V) sum_p sum_c (x_c - x_p) (x) f_c->p over grains:
 // branch (x) force-on-2 for a grain pair; only the grain's side of a grain-pebble contact,
-// since the pebbles are the boundary.
-Mat3 love_stress(const System& s) {
+// since the pebbles are the boundary. `force_on_2(c)` gives pair c's force.
+template <class ForceOn2>
+Mat3 love_stress_of(const System& s, ForceOn2 force_on_2) {
   const Particles& p = s.particles;
   const PairList& pl = s.pairs;
   Mat3 love = Mat3::Zero();
@@ -162,19 +168,32 @@ Mat3 love_stress(const System& s) {
     const uint32_t i = pl.p1[c], j = pl.p2[c];
     const Vec3 branch = p.x[j] + s.cell.image_shift(pl.image[c]) - p.x[i];
     const bool gi = p.kind[i] == Kind::grain, gj = p.kind[j] == Kind::grain;
+    const Vec3 force = force_on_2(c);
     if (gi && gj) {
-      love += branch * pl.force[c].transpose();
+      love += branch * force.transpose();
     } else {
       const double dist = branch.norm();
       const uint32_t g = gi ? i : j;
       const double lever = p.radius[g] - 0.5 * (p.radius[i] + p.radius[j] - dist);
       const Vec3 n = branch / dist;
       const Vec3 arm = gi ? Vec3(lever * n) : Vec3(-lever * n);
-      const Vec3 f_on_grain = gi ? Vec3(-pl.force[c]) : pl.force[c];
+      const Vec3 f_on_grain = gi ? Vec3(-force) : force;
       love -= arm * f_on_grain.transpose();
     }
   }
   return 0.5 * (love + love.transpose()) / s.volume();
+}
+
+Mat3 love_stress(const System& s) {
+  return love_stress_of(s, [&](size_t c) { return Vec3(s.pairs.force[c]); });
+}
+
+Mat3 viscous_stress(const System& s) {
+  const PairList& pl = s.pairs;
+  // The total force less the springs' parts (F_n^l n and the stored F_s).
+  return love_stress_of(s, [&](size_t c) {
+    return Vec3(pl.force[c] - pl.normal_spring[c] * pl.normal[c] - pl.shear_force[c]);
+  });
 }
 
 }  // namespace dem

@@ -73,6 +73,45 @@ TEST(Stress, HandBuiltPairWithShearForce) {
   EXPECT_NEAR(meas.tau, -expected(0, 2), 1e-12 * expected.norm());
 }
 
+// The dashpots' part of the stress (Measurements::p_viscous, tau_viscous): a pair found
+// pressed without history approaches at a normal rate u and slides at w. Taken as held by its
+// neighbours, its dashpots act on the mid-step rates: F_n^d = c_n u along n (compression
+// positive) and F_s^d = -c_s w, c = 2 beta sqrt(k m_c); the viscous stress is their
+// Love-Weber stress alone, whatever the springs carry.
+TEST(Stress, ViscousStressIsTheDashpotForcesLoveStress) {
+  Material m;
+  System s;
+  s.material = m;
+  s.cell.lengths = Vec3::Constant(1e-3);
+  const double r = 1e-4, overlap = 1e-7, u = 0.02, w = 0.03;
+  const Vec3 n = Vec3(1, 2, 2).normalized();
+  const Vec3 t = Vec3(2, -1, 0).normalized();  // perpendicular to n
+  const Vec3 x1(4e-4, 4e-4, 4e-4);
+  s.particles.add(0, Kind::grain, r, m.density, x1);
+  s.particles.add(1, Kind::grain, r, m.density, x1 + (2 * r - overlap) * n, -u * n + w * t);
+  s.numerics.dt = 1e-9;
+  s.numerics.skin = 1e-6;
+  s.initialize();
+  ASSERT_EQ(s.pairs.size(), 1u);
+  s.compute_forces();
+  const Measurements meas = measure(s);
+  const double mc = 0.5 * s.particles.mass[0];
+  const double cn = 2 * m.beta_n * std::sqrt(m.kn * mc), cs = 2 * m.beta_s * std::sqrt(m.ks * mc);
+  const Vec3 viscous = cn * u * n - cs * w * t;
+  const Vec3 branch = (2 * r - overlap) * n;
+  const Mat3 love = branch * viscous.transpose() / s.cell.volume();
+  const Mat3 expected = 0.5 * (love + love.transpose());
+  EXPECT_NEAR(meas.p_viscous, expected.trace() / 3, 1e-9 * expected.norm());
+  EXPECT_NEAR(meas.tau_viscous, -expected(0, 2), 1e-9 * expected.norm());
+  EXPECT_GT(meas.p_viscous, 0.0);           // an approaching pair's dashpot pushes
+  EXPECT_LT(meas.p_viscous, 0.5 * meas.p);  // and the spring carries more here
+  // Without dashpots nothing is viscous.
+  System undamped = s;
+  undamped.material = test::undamped();
+  undamped.compute_forces();
+  EXPECT_EQ(measure(undamped).p_viscous, 0.0);
+}
+
 TEST(Stress, RigidRotationOfAPrestressedClusterRotatesForcesAndStress) {
   Material m;
   System gas = test::random_periodic_gas(40, 1.0e-3, 3, 0.0, m);

@@ -8,8 +8,12 @@ namespace dem {
 struct Measurements {
   // Love-Weber stress over the grains, symmetric part, compression-positive (Pa).
   Mat3 stress = Mat3::Zero();
-  double p = 0.0;              // Pa, mean effective stress (sxx + syy + szz)/3
-  double tau = 0.0;            // Pa, shear stress tau_zx = -stress(x,z): > 0 when resisting +gamma
+  double p = 0.0;    // Pa, mean effective stress (sxx + syy + szz)/3
+  double tau = 0.0;  // Pa, shear stress tau_zx = -stress(x,z): > 0 when resisting +gamma
+  // Pa, the part of p and tau that the dashpots carry (viscous_stress): what is left of each
+  // active contact's force without its springs.
+  double p_viscous = 0.0;
+  double tau_viscous = 0.0;
   double wall_sigma_zz = 0.0;  // Pa, from the wall forces (walls only)
   double wall_tau = 0.0;       // Pa, from the wall forces (walls only)
   double void_ratio = 0.0;
@@ -52,4 +56,8 @@ namespace dem {
 // Only the Love-Weber stress (symmetric, compression-positive, Pa): cheap enough for a servo
 // that reads it every few steps.
 Mat3 love_stress(const System& s);
+// The same of the dashpot forces only: each active contact's force less its springs' parts
+// (F_n^l n and F_s). On the step a contact begins it also holds the step-boundary impulse's
+// force (docs/design.md, "Collisions at the production step"); released pairs are not active.
+Mat3 viscous_stress(const System& s);
 }  // namespace dem
