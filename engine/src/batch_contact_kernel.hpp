@@ -206,7 +206,10 @@ DEM_INLINE void evaluate(const Coefficients& k, double dt_s, const Input& in, Ou
   const vm released = ~in.touch & in.active & (dn > vd{}) & (-overlap <= dn);
   vd activation = one, fn_boundary{}, fn_boundary_damp{};  // the boundary's spring, dashpot
   vm began{};
-  if (!none(fresh | released)) {
+  // Where the batch has none, the masks below that only such lanes need are skipped: the
+  // other lanes' results are the same bits either way.
+  const bool boundary_batch = !none(fresh | released);
+  if (boundary_batch) {
     activation = select(fresh & (dn < vd{}), vmin(one, overlap / -dn), one);
     began = fresh & (dn < vd{}) & (overlap <= -dn);
     const vm boundary = began | released;
@@ -237,24 +240,26 @@ DEM_INLINE void evaluate(const Coefficients& k, double dt_s, const Input& in, Ou
   }
   vd fn_damp{}, centred{};
   V3 fs_damp = zero3();
-  // The released lanes carry only their boundary impulse.
-  const vd fn_held = select(in.touch, fn_spring, vd{});
+  // A released lane carries only its boundary impulse: no spring force, no shear or rolling.
+  vd fn_known = fn_spring;
+  if (boundary_batch) fn_known = select(in.touch, fn_spring, vd{}) + fn_boundary;
   if constexpr (Dashpots) {
     const vd c = splat(k.normal_damping) * in.sqrt_mass;
-    if (k.no_tension) {
-      const vd fn_b = fn_boundary + fn_held;
-      fn_boundary_damp =
-          select(released & (fn_b + fn_boundary_damp < vd{}), -fn_b, fn_boundary_damp);
+    const vd momentum = in.sqrt_mass * in.sqrt_mass * normal_rate;
+    vd own = in.own_momentum;
+    if (boundary_batch) {
+      if (k.no_tension)
+        fn_boundary_damp =
+            select(released & (fn_known + fn_boundary_damp < vd{}), -fn_known, fn_boundary_damp);
+      fn_known = fn_known + fn_boundary_damp;
+      // NormalDashpot::centred_rate; a new contact that is not an impact is taken as held.
+      const vd held = fma(dt, fma(-c, normal_rate, fn_spring), momentum);
+      own = select(in.active, in.own_momentum, select(began, momentum, held));
     }
-    const vd mass = in.sqrt_mass * in.sqrt_mass;
-    const vd momentum = mass * normal_rate;
-    const vd fn_known = fn_held + fn_boundary + fn_boundary_damp;
-    // NormalDashpot::centred_rate; a new contact that is not an impact is taken as held.
-    const vd held = fma(dt, fma(-c, normal_rate, fn_spring), momentum);
-    const vd own = select(in.active, in.own_momentum, select(began, momentum, held));
     centred = fma(half * dt, fn_known, fma(half, momentum - own, momentum)) /
               (in.sqrt_mass * fma(half * dt, splat(k.normal_damping), in.sqrt_mass));
-    fn_damp = select(in.touch, -c * centred, vd{});
+    fn_damp = -c * centred;
+    if (boundary_batch) fn_damp = select(in.touch, fn_damp, vd{});
     if (k.no_tension) fn_damp = select(fn_known + fn_damp < vd{}, -fn_known, fn_damp);
     out.own_momentum = select(in.touch, fma(dt, fn_known + fn_damp, momentum), vd{});
     fs_damp = (-splat(k.shear_damping) * in.sqrt_mass) * shear_velocity;
@@ -263,21 +268,25 @@ DEM_INLINE void evaluate(const Coefficients& k, double dt_s, const Input& in, Ou
     out.own_momentum = vd{};
   }
   out.released = released;
+  if (boundary_batch) {
+    out.shear_force = select(in.touch, out.shear_force, zero3());
+    out.rolling_moment = select(in.touch, out.rolling_moment, zero3());
+    fs_damp = select(in.touch, fs_damp, zero3());
+    slip_heat = select(in.touch, slip_heat, vd{});
+    rolling_heat = select(in.touch, rolling_heat, vd{});
+  }
   if constexpr (Track) {
-    out.slip_heat = select(in.touch, slip_heat, vd{});
-    out.rolling_heat = select(in.touch, rolling_heat, vd{});
-    const vd shear_power = select(in.touch, dot(fs_damp, shear_velocity), vd{});
+    out.slip_heat = slip_heat;
+    out.rolling_heat = rolling_heat;
     out.damping_heat =
-        Dashpots ? -fma(fn_damp, centred, fma(fn_boundary_damp, normal_rate, shear_power)) * dt
+        Dashpots ? -fma(fn_damp, centred,
+                        fma(fn_boundary_damp, normal_rate, dot(fs_damp, shear_velocity))) *
+                       dt
                  : vd{};
   }
   out.normal = n;
   out.normal_spring = fn_spring;
-  const vd fn_total = fn_held + fn_boundary + fn_boundary_damp + fn_damp;
-  // A released lane's shear and rolling parts are those of a pair apart: none.
-  out.shear_force = select(in.touch, out.shear_force, zero3());
-  out.rolling_moment = select(in.touch, out.rolling_moment, zero3());
-  out.force = fma(n, fn_total, out.shear_force) + select(in.touch, fs_damp, zero3());
+  out.force = fma(n, fn_known + fn_damp, out.shear_force) + fs_damp;
   const V3 q = cross(n, out.force);
   out.moment1 = fma(q, -l1, -out.rolling_moment);
   out.moment2 = fma(q, -l2, out.rolling_moment);
