@@ -105,7 +105,7 @@ struct NormalDashpot {
   bool no_tension;
   // The normal rate at the step's own time level, where the positions are, for a dashpot
   // that acts on the mid-step rate would act on a rate half a step old: in a collision
-  // resolved by 10-20 steps that dissipates 10-30 % too much (docs/reliability.md). The
+  // resolved by 10-20 steps that dissipates up to 30 % too much (docs/reliability.md). The
   // estimate is the mid-step rate r plus half a step of acceleration, in two parts:
   //  - what the other contacts did, taken from the last step: the pair's momentum now, less
   //    the momentum its own force alone would have given (ContactHistory::own_momentum);
@@ -224,11 +224,12 @@ struct ContactLaw {
   // of the momentum change, the dashpot's (which jumps at contact) by far more. This is the
   // force (N, along n) that puts the impulse right for a pair crossing the boundary at a
   // steady rate: delta_half is the overlap at the edge of the sampling step's share of time
-  // (half a step before it), `speed` > 0 the rate of approach or separation. Between that
-  // edge and the contact's own start or end the spring gives k delta_half^2 / (2 speed) and the
-  // dashpot c delta_half (a dashpot's impulse over any time is c times the overlap's change);
-  // the sign of delta_half says whether the edge lies inside the contact or outside it. The
-  // dashpot part is returned separately, `into` = +1 entering and -1 leaving.
+  // (half a step before it), speed_dt > 0 the step's normal travel |dn| (the rate of approach
+  // or separation times dt). Between that edge and the contact's own start or end the spring
+  // gives k delta_half^2 / (2 speed) and the dashpot c delta_half (a dashpot's impulse over any
+  // time is c times the overlap's change); the sign of delta_half says whether the edge lies
+  // inside the contact or outside it. The dashpot part is returned separately, `into` = +1
+  // entering and -1 leaving.
   DEM_INLINE double boundary_spring(double delta_half, double speed_dt) const {
     return 0.5 * normal.kn * delta_half * delta_half / speed_dt;
   }
