@@ -719,8 +719,9 @@ struct alignas(64) PairEnergySum {
 };
 
 // Evaluates the pairs [begin, end) in batches of consecutive pairs, touching or not: a
-// touching pair gets the law, a separated one a cleared history and zero results (a batch
-// with neither a touching pair nor a history to clear is skipped whole). Inner
+// touching pair gets the law, one found apart after touching its release impulse
+// (ContactLaw::release), any other separated one a cleared history and zero results (a batch
+// with neither a touching pair nor a history or release to clear is skipped whole). Inner
 // pairs add their forces and moments straight onto the particles, in pair order; crossing
 // pairs store each end's share for the per-particle pass.
 template <bool Track, bool Inner, class Law>
@@ -883,7 +884,8 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
     else
       for (int l = 0; l < count; ++l) pl.flags[g + l] = flags[l];
 
-    // Touching lanes only, in pair order: a separated pair adds nothing, not even a zero.
+    // Touching and released lanes only, in pair order: any other separated pair adds nothing,
+    // not even a zero.
     uint32_t touching = 0;
     for (int l = 0; l < count; ++l) touching |= static_cast<uint32_t>(acts[l] != 0) << l;
     if constexpr (Inner) {

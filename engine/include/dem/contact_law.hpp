@@ -115,9 +115,9 @@ struct NormalDashpot {
   // spring and boundary forces. At rest r_c is zero, for a lone pair it is the centred rate
   // (r_{n-1/2} + r_{n+1/2})/2, and wherever the motion is smooth it is r to O(dt^2). In
   // momentum units it needs one division.
-  DEM_INLINE double centred_rate(double rate, double own_momentum, double known_force,
+  // `momentum` is m_c r.
+  DEM_INLINE double centred_rate(double momentum, double own_momentum, double known_force,
                                  double sqrt_mass, double dt) const {
-    const double momentum = sqrt_mass * sqrt_mass * rate;
     return (momentum + 0.5 * (momentum - own_momentum) + 0.5 * dt * known_force) /
            (sqrt_mass * (sqrt_mass + 0.5 * dt * coefficient));
   }
@@ -130,7 +130,7 @@ struct NormalDashpot {
 struct NoNormalDashpot {
   static constexpr double coefficient = 0.0;
   static constexpr bool no_tension = false;
-  DEM_INLINE double centred_rate(double rate, double, double, double, double) const { return rate; }
+  DEM_INLINE double centred_rate(double, double, double, double, double) const { return 0.0; }
   DEM_INLINE double force(double, double) const { return 0.0; }
 };
 
@@ -247,6 +247,8 @@ struct ContactLaw {
     const double fn_spring = normal.force(k.overlap);
     double activation = 1.0;  // fraction of the step spent in overlap
     double fn_boundary = 0.0, fn_boundary_damp = 0.0;
+    // m_c r, the pair's relative normal momentum at the mid-step rate (damped laws).
+    const double momentum = k.sqrt_effective_mass * k.sqrt_effective_mass * k.normal_rate;
     double own_momentum = h.own_momentum;
     if (!h.active) {
       h.shear_force.setZero();
@@ -258,13 +260,12 @@ struct ContactLaw {
         fn_boundary = boundary_spring(delta_half, -dn);
         if constexpr (has_dashpots)
           fn_boundary_damp = boundary_dashpot(delta_half, k.sqrt_effective_mass, k.dt, 1.0);
-        own_momentum = k.sqrt_effective_mass * k.sqrt_effective_mass * k.normal_rate;
+        own_momentum = momentum;
       } else if constexpr (has_dashpots) {
         // Found pressed (a packing read without history): taken as held by its neighbours,
         // so that the dashpot acts on the mid-step rate.
         const double c = normal_damping.coefficient * k.sqrt_effective_mass;
-        own_momentum = k.sqrt_effective_mass * k.sqrt_effective_mass * k.normal_rate +
-                       k.dt * (fn_spring - c * k.normal_rate);
+        own_momentum = momentum + k.dt * (fn_spring - c * k.normal_rate);
       }
     } else {
       const FrameTransport transport(h.normal, k.normal, k.mean_spin * k.dt);
@@ -276,8 +277,8 @@ struct ContactLaw {
     h.rolling_slip = rolling.template update<Track>(h.rolling_moment, k.bend_rate * k.dt,
                                                     k.effective_radius, fn_spring, d.rolling_slip);
     const double fn_known = fn_spring + fn_boundary + fn_boundary_damp;
-    const double centred = normal_damping.centred_rate(k.normal_rate, own_momentum, fn_known,
-                                                       k.sqrt_effective_mass, k.dt);
+    const double centred =
+        normal_damping.centred_rate(momentum, own_momentum, fn_known, k.sqrt_effective_mass, k.dt);
     double fn_damp = normal_damping.force(centred, k.sqrt_effective_mass);
     if (normal_damping.no_tension && fn_known + fn_damp < 0.0) fn_damp = -fn_known;
     const Vec3 fs_damp = shear_damping.force(k.shear_velocity, k.sqrt_effective_mass, h.slip);
@@ -286,9 +287,7 @@ struct ContactLaw {
       d.damping -=
           (fn_damp * centred + fn_boundary_damp * k.normal_rate + fs_damp.dot(k.shear_velocity)) *
           k.dt;
-    if constexpr (has_dashpots)
-      h.own_momentum =
-          k.sqrt_effective_mass * k.sqrt_effective_mass * k.normal_rate + k.dt * fn_total;
+    if constexpr (has_dashpots) h.own_momentum = momentum + k.dt * fn_total;
     h.normal = k.normal;
     h.active = true;
     return {fn_total * k.normal + h.shear_force + fs_damp, h.rolling_moment, fn_spring};
