@@ -10,7 +10,7 @@ EXPERIMENTS ?= experiments
 RUNS ?= runs
 BIN := $(BUILD)/bin
 # Where the stages of the DAG targets (run-experiment, quick, paper, seeds, sweep, calibrate)
-# run: local, here; slurm, each as a Slurm job through scripts/launch-stage and srun, with
+# run: local, here; slurm, each as a Slurm job through pipeline/make/launch-stage and srun, with
 # SLURM_PARTITION, SLURM_ACCOUNT, SLURM_TIME and SRUN_ARGS when set (docs/cluster.md).
 LAUNCH ?= local
 ifneq ($(filter-out local slurm,$(LAUNCH)),)
@@ -115,41 +115,57 @@ bench-accuracy: build ## run time against error of the shear stages' settings
 	$(PYTHON) bench/bench_accuracy.py --exp $(EXPERIMENTS)/$(BENCH_EXP).json --bin $(BIN) \
 	  --out $(BENCH_OUT) --grid $(BENCH_GRID) --jobs $(BENCH_JOBS) $(BENCH_ARGS)
 
+# Side studies (experiments/studies/<name>.json): pipeline/make/study.py writes one make rule
+# per point into the study's folder (study.mk), the experiment's DAG makes the checkpoints the
+# study starts from, then make runs the points: side by side with -j, never a finished one
+# again, resuming after an interruption, and each as a Slurm job with LAUNCH=slurm. The
+# analysis script named after the study then reads the points and writes the tables.
+STUDY = $(PYTHON) pipeline/make/study.py
+STUDY_ARGS = --experiment $(EXP) --runs $(RUNS) --bin $(BIN) --experiments $(EXPERIMENTS)
+# $(call run_study,study file,more arguments of study.py)
+define run_study
+	@mk=$$($(STUDY) makefile $(1) $(STUDY_ARGS) $(2)) && \
+	  needs=$$($(STUDY) needs $(1) $(STUDY_ARGS) $(2)) && \
+	  { [ -z "$$needs" ] || $(MAKE) --no-print-directory EXP=$(EXP) $$needs; } && \
+	  $(MAKE) --no-print-directory -f $$mk study-targets
+endef
+
 # The cyclic stage and the monotonic shear again at half their rates from the same consolidated
 # state, the monotonic shear also with a 5 % longer time step (its chaos floor): the change of
 # the stress path and the monotonic error (runs/<exp>/rate-check/rate_check.md, in the report).
 rate-check: build ## EXP's cyclic and monotonic stages again at half the rate, against the chaos floor
+	$(call run_study,experiments/studies/rate-check.json)
 	$(PYTHON) analysis/rate_check.py --run $(RUNS)/$(EXP) --config $(EXPERIMENTS)/$(EXP).json \
-	  --bin $(BUILD)/bin
+	  --bin $(BIN)
 
-# The monotonic shear after consolidation at each rate of RATES (1/s) to LADDER_STRAIN, two
-# runs at a time: each rate against the next slower one and the fastest against its chaos floor
-# (runs/<exp>/rate-check/ladder/ladder.md, in the report). Paper scale, default ladder: about
-# 25 min on 2 cores. LADDER_RUN names another folder with a consolidated.h5, such as a sweep
-# point's (runs/quick-widening/walls_true), sheared with EXP's settings.
+# The monotonic shear after consolidation at each rate of RATES (1/s) to LADDER_STRAIN: each
+# rate against the next slower one and the fastest against its chaos floor
+# (runs/<exp>/rate-check/ladder/ladder.md, in the report). One thread per point, so make -j2
+# runs two side by side; paper scale, default ladder: about 25 min on 2 cores. LADDER_RUN names
+# another folder with a consolidated.h5, such as a sweep point's (runs/quick-widening/walls_true),
+# sheared with EXP's settings.
 RATES ?= 10 5 2 1
 LADDER_STRAIN ?= 0.05
 LADDER_RUN ?= $(RUNS)/$(EXP)
 rate-ladder: build ## EXP's monotonic shear at RATES (1/s) to LADDER_STRAIN: the converged rate, its cost
-	$(PYTHON) analysis/rate_ladder.py --run $(LADDER_RUN) --config $(EXPERIMENTS)/$(EXP).json \
-	  --bin $(BUILD)/bin --rates "$(RATES)" --strain $(LADDER_STRAIN)
+	$(call run_study,experiments/studies/rate-ladder.json,--run $(LADDER_RUN) \
+	  --var "rates=$(RATES)" --var strain=$(LADDER_STRAIN))
+	$(PYTHON) analysis/rate_ladder.py --run $(LADDER_RUN) --bin $(BIN) --rates "$(RATES)" \
+	  --strain $(LADDER_STRAIN)
 
 # The cyclic stage from the same consolidated state continued until initial liquefaction (at
 # most LIQ_CYCLES cycles), for a specimen that does not liquefy within cyclic.cycles: its event
 # (runs/<exp>/liquefaction-check/events.jsonl) gives the cycles to liquefaction in the report.
 LIQ_CYCLES ?= 60
 liquefaction-check: build ## EXP's cyclic stage continued until initial liquefaction
-	@mkdir -p $(RUNS)/$(EXP)/liquefaction-check
-	$(BIN)/dem-cyclic --config $(EXPERIMENTS)/$(EXP).json --in $(RUNS)/$(EXP)/consolidated.h5 \
-	  --out $(RUNS)/$(EXP)/liquefaction-check/a_$(LIQ_CYCLES)_cycles.h5 \
-	  --events $(RUNS)/$(EXP)/liquefaction-check/events.jsonl \
-	  --set cyclic.cycles=$(LIQ_CYCLES) --set cyclic.stop_at_liquefaction=true
+	$(call run_study,experiments/studies/liquefaction-check.json,--var cycles=$(LIQ_CYCLES))
 
 # The cyclic stage from the consolidated state to initial liquefaction, then sheared on one way
 # over RECOVERY_TRAVEL of strain at cyclic.strain_rate and at half of it: how much strain the
 # liquefied specimen needs to regain p' (runs/<exp>/recovery-check/recovery_check.md).
 RECOVERY_TRAVEL ?= 0.3
 recovery-check: build ## EXP's liquefied state sheared on one way: the strain its p' takes to recover
+	$(call run_study,experiments/studies/recovery-check.json,--var travel=$(RECOVERY_TRAVEL))
 	$(PYTHON) analysis/recovery_check.py --run $(RUNS)/$(EXP) --config $(EXPERIMENTS)/$(EXP).json \
 	  --bin $(BIN) --travel $(RECOVERY_TRAVEL)
 
@@ -165,20 +181,12 @@ SEEDS ?= 1 2 3
 SEED_SCOPE ?= all
 SEED_RUNS ?=
 seeds: build ## the DAG of EXP once per seed in SEEDS, and the anisotropy spread
-	@for s in $(SEEDS); do \
-	  if [ "$(SEED_SCOPE)" = cons ]; then \
-	    $(MAKE) --no-print-directory EXP=$(EXP) SEED=$$s $(RUNS)/$(EXP)-seed$$s/mono_cons_pos.h5 \
-	      $(RUNS)/$(EXP)-seed$$s/mono_cons_neg.h5 || exit 1; \
-	  else \
-	    $(MAKE) --no-print-directory run-experiment EXP=$(EXP) SEED=$$s || exit 1; \
-	  fi; \
-	  $(MAKE) --no-print-directory figures-only EXP=$(EXP)-seed$$s || exit 1; \
-	done
+	$(call run_study,experiments/studies/seeds.json,--var "seeds=$(SEEDS)" --var scope=$(SEED_SCOPE))
 	$(PYTHON) analysis/seed_spread.py --runs $(SEED_RUNS) $(foreach s,$(SEEDS),$(RUNS)/$(EXP)-seed$(s)) \
 	  --out $(RUNS)/$(EXP)-seeds.md
 
 # Parameter sweeps: every combination of a sweep file's values is a branch of one DAG, and a
-# stage whose inputs several branches share runs once (scripts/sweep.py). Results and the
+# stage whose inputs several branches share runs once (pipeline/make/study.py). Results and the
 # summary table go to $(RUNS)/<sweep file's stem>/; make -j N runs N stages side by side.
 # SWEEP_EXP=<name> runs the sweep on another base experiment than the file's, into
 # $(RUNS)/<stem>-<name>/ (the liquefaction curve at paper scale: SWEEP_EXP=paper).
@@ -188,10 +196,10 @@ SWEEP_NAME = $(basename $(notdir $(SWEEP)))$(if $(SWEEP_EXP),-$(SWEEP_EXP))
 SWEEP_EXP_ARG = $(if $(SWEEP_EXP),--experiment $(SWEEP_EXP))
 sweep: build ## SWEEP=<file> [SWEEP_EXP=<name>]: the sweep's branches and summary (runs/<stem>/)
 	@test -n "$(SWEEP)" || { echo "make sweep: name the sweep file, SWEEP=<file>" >&2; exit 2; }
-	$(PYTHON) scripts/sweep.py makefile $(SWEEP) $(SWEEP_EXP_ARG) --runs $(RUNS) --bin $(BIN) \
+	$(STUDY) makefile $(SWEEP) $(SWEEP_EXP_ARG) --runs $(RUNS) --bin $(BIN) \
 	  --experiments $(EXPERIMENTS)
 	$(MAKE) --no-print-directory -f $(RUNS)/$(SWEEP_NAME)/sweep.mk sweep-targets
-	$(PYTHON) scripts/sweep.py summary $(SWEEP) $(SWEEP_EXP_ARG) --runs $(RUNS) --bin $(BIN)
+	$(PYTHON) analysis/sweep_summary.py $(SWEEP) $(SWEEP_EXP_ARG) --runs $(RUNS) --bin $(BIN)
 
 # The generation's two knobs scanned for EXP: specimen, consolidation and cyclic shear per
 # point, the table and figure in $(RUNS)/<EXP>-calibration/ (experiments/paper.calibration.md).
@@ -207,11 +215,8 @@ modulus-curve: build ## G/G_max and damping against strain amplitude for EXP (ru
 	$(MAKE) --no-print-directory modulus-curve-only
 
 modulus-curve-only: ## modulus-curve with the binaries as they are (no build)
-	$(MAKE) --no-print-directory EXP=$(EXP) $(RUNS)/$(EXP)/consolidated.h5
-	$(PYTHON) analysis/modulus_curve.py makefile --config $(EXPERIMENTS)/$(EXP).json \
-	  --run $(RUNS)/$(EXP) --out $(MODULUS_OUT) --bin $(BIN)
-	$(MAKE) --no-print-directory -f $(MODULUS_OUT)/modulus.mk modulus-targets
-	$(PYTHON) analysis/modulus_curve.py summary --config $(EXPERIMENTS)/$(EXP).json \
+	$(call run_study,experiments/studies/modulus-curve.json)
+	$(PYTHON) analysis/modulus_curve.py --config $(EXPERIMENTS)/$(EXP).json \
 	  --run $(RUNS)/$(EXP) --out $(MODULUS_OUT) --bin $(BIN)
 
 # Publish a finished run's outcome (report, Figures 3-9, series, roses, event records, state

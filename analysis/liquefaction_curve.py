@@ -4,7 +4,7 @@ number of cycles to initial liquefaction N_L, beside laboratory data.
 
     liquefaction_curve.py SWEEP_FOLDER [--reference CSV] [--max-cycles N]
 
-reads SWEEP_FOLDER/summary.csv (scripts/sweep.py summary: one row per point with the columns
+reads SWEEP_FOLDER/summary.csv (pipeline/make/study.py summary: one row per point with the columns
 `csr`, optionally `seed`, and `N_L_cycles`, empty when the point did not liquefy) and writes
 SWEEP_FOLDER/liquefaction_curve.md and liquefaction_curve.png. A point that did not liquefy
 within its cycles is a run-out, drawn at N = --max-cycles with an arrow.

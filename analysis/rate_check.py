@@ -3,9 +3,10 @@
 consolidated state at a rate and at half of it; for the monotonic shear also against the chaos
 floor, the same shear with a 5 % longer time step.
 
-`make rate-check EXP=<name>` runs it on runs/<name>/: dem-cyclic again from consolidated.h5
-with cyclic.strain_rate halved (into rate-check/a_half_rate.h5, skipped if it is there), then
-dem-series of both cyclic checkpoints, then the comparison, written as Markdown to
+`make rate-check EXP=<name>` runs the study experiments/studies/rate-check.json on runs/<name>/
+(dem-cyclic again from consolidated.h5 with cyclic.strain_rate halved, into
+rate-check/a_half_rate.h5, and the two monotonic runs below), then this script, which only
+reads: dem-series of the checkpoints, then the comparison, written as Markdown to
 rate-check/rate_check.md (which the report includes). Printed and written: per run the rate,
 the largest inertial number, the cycles to initial liquefaction (p' < 0.05 p'0, report.py's
 definition) and the residual strain at the end; then
@@ -15,8 +16,8 @@ over the whole common range.
 
 The monotonic part: dem-shear --monotonic + again from consolidated.h5 at half of
 monotonic.strain_rate (rate-check/mono_half_rate.h5) and at the rate itself with
-numerics.dt_factor 5 % larger (rate-check/mono_replica.h5, a change that should not matter),
-the two side by side; each skipped if it is there. Each is compared with mono_cons_pos.h5 on a
+numerics.dt_factor 5 % larger (rate-check/mono_replica.h5, a change that should not matter).
+Each is compared with mono_cons_pos.h5 on a
 strain grid over the range both cover: RMS of tau and of p' differences divided by the
 experiment-rate run's peak |tau| (bench/bench_accuracy.py's measure), the larger of the two
 being the error. The half-rate error within the replica's (the floor) means the monotonic rate
@@ -27,7 +28,6 @@ import json
 import os
 import subprocess
 import sys
-import time
 
 import numpy as np
 
@@ -73,28 +73,17 @@ def path_difference(a, ra, b, rb, p0, until):
     return out
 
 
-def run(command):
+def export_series(command):
+    """Runs a reading tool (dem-series) and fails with its status."""
     print("rate_check: " + " ".join(command), file=sys.stderr, flush=True)
     subprocess.run(command, check=True)
 
 
-def run_side_by_side(commands, jobs=None, tag="rate_check"):
-    """Runs the commands, at most `jobs` at a time (all at once by default: the stages share
-    the cores), and fails if any fails."""
-    jobs = jobs or max(1, len(commands))
-    pending, running, failed = list(commands), [], []
-    while pending or running:
-        while pending and len(running) < jobs:
-            command = pending.pop(0)
-            print(f"{tag}: " + " ".join(command), file=sys.stderr, flush=True)
-            running.append((command, subprocess.Popen(command)))
-        time.sleep(0.2)
-        for entry in [e for e in running if e[1].poll() is not None]:
-            running.remove(entry)
-            if entry[1].returncode != 0:
-                failed.append(entry[0])
-    if failed:
-        raise SystemExit(f"{tag}: failed: " + " ".join(failed[0]))
+def require(path):
+    if not os.path.exists(path):
+        raise SystemExit(f"rate_check: {path} is missing: run make rate-check, which runs the "
+                         "study experiments/studies/rate-check.json first")
+    return path
 
 
 def curve_error(reference, other, points=500):
@@ -113,30 +102,29 @@ def curve_error(reference, other, points=500):
     return out
 
 
+def resolve(args):
+    """The experiment with every default filled in (dem-config --resolve)."""
+    done = subprocess.run([os.path.join(args.bin, "dem-config"), "--resolve", args.config],
+                          capture_output=True, text=True)
+    if done.returncode != 0:
+        raise SystemExit(f"rate_check: {done.stderr.strip()}")
+    return json.loads(done.stdout)
+
+
 def monotonic_check(args, out_dir):
     """Markdown lines of the monotonic rate check (runs what is missing)."""
-    with open(args.config) as f:
-        experiment = json.load(f)
-    rate = float(experiment["monotonic"]["strain_rate"])
-    dt_factor = float(experiment.get("numerics", {}).get("dt_factor", 0.8))
+    resolved = resolve(args)
+    rate = float(resolved["monotonic"]["strain_rate"])
+    dt_factor = float(resolved["numerics"]["dt_factor"])
     reference = os.path.join(args.run, "mono_cons_pos.h5")
     if not os.path.exists(reference):
         return [f"No monotonic check: {reference} is missing."]
-    runs = {"half rate": (os.path.join(out_dir, "mono_half_rate.h5"),
-                          f"monotonic.strain_rate={rate / 2!r}"),
-            "replica": (os.path.join(out_dir, "mono_replica.h5"),
-                        f"numerics.dt_factor={dt_factor * 1.05!r}")}
-    commands = [[os.path.join(args.bin, "dem-shear"), "--config", args.config,
-                 "--in", os.path.join(args.run, "consolidated.h5"), "--out", path, "--monotonic",
-                 "+", "--events", os.path.join(out_dir, "events.jsonl"), "--set", override]
-                for path, override in runs.values() if not os.path.exists(path)]
-    if commands:
-        run_side_by_side(commands)
+    runs = {"half rate": require(os.path.join(out_dir, "mono_half_rate.h5")),
+            "replica": require(os.path.join(out_dir, "mono_replica.h5"))}
     rows = {}
-    for name, checkpoint in (("experiment rate", reference),) + tuple(
-            (n, p) for n, (p, _) in runs.items()):
+    for name, checkpoint in (("experiment rate", reference),) + tuple(runs.items()):
         csv = os.path.join(out_dir, os.path.basename(checkpoint).replace(".h5", ".series.csv"))
-        run([os.path.join(args.bin, "dem-series"), checkpoint, "--csv", csv])
+        export_series([os.path.join(args.bin, "dem-series"), checkpoint, "--csv", csv])
         rows[name] = segment_rows(csv, "monotonic")
     half = curve_error(rows["experiment rate"], rows["half rate"])
     floor = curve_error(rows["experiment rate"], rows["replica"])
@@ -166,23 +154,17 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--run", required=True, help="run folder (runs/<exp>) with a.h5, consolidated.h5")
     ap.add_argument("--config", required=True, help="the experiment's JSON file")
-    ap.add_argument("--bin", required=True, help="folder of the stage and tool executables")
+    ap.add_argument("--bin", required=True, help="folder of the tool executables")
     args = ap.parse_args()
 
-    with open(args.config) as f:
-        rate = float(json.load(f)["cyclic"]["strain_rate"])
+    rate = float(resolve(args)["cyclic"]["strain_rate"])
     out_dir = os.path.join(args.run, "rate-check")
-    os.makedirs(out_dir, exist_ok=True)
-    halved = os.path.join(out_dir, "a_half_rate.h5")
-    if not os.path.exists(halved):
-        run([os.path.join(args.bin, "dem-cyclic"), "--config", args.config,
-             "--in", os.path.join(args.run, "consolidated.h5"), "--out", halved,
-             "--events", os.path.join(out_dir, "events.jsonl"),
-             "--set", f"cyclic.strain_rate={rate / 2!r}"])
+    halved = require(os.path.join(out_dir, "a_half_rate.h5"))
+    require(os.path.join(args.run, "a.h5"))
     csv = {}
     for name, checkpoint in (("reference", os.path.join(args.run, "a.h5")), ("halved", halved)):
         csv[name] = os.path.join(out_dir, f"{name}.series.csv")
-        run([os.path.join(args.bin, "dem-series"), checkpoint, "--csv", csv[name],
+        export_series([os.path.join(args.bin, "dem-series"), checkpoint, "--csv", csv[name],
              "--json", os.path.join(out_dir, f"{name}.lineage.json")])
     with open(os.path.join(out_dir, "reference.lineage.json")) as f:
         p0 = float(json.load(f)["controller"]["p0"])

@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
 """Monotonic rate ladder: which loading rate has converged, and what it costs.
 
-`make rate-ladder EXP=<name>` shears the experiment's consolidated specimen
-(runs/<name>/consolidated.h5) monotonically in the positive direction to a common strain
-(LADDER_STRAIN, default 5 %) at each rate of a ladder (RATES, default 10 5 2 1 1/s), and once
-more at the fastest rate with numerics.dt_factor 5 % larger, a change that should not matter:
-its difference is the chaos floor. Runs go two at a time, one thread each; a checkpoint that is
-already there is reused (runs/<name>/rate-check/ladder/mono_<rate>.h5). Each rate is compared
+`make rate-ladder EXP=<name>` runs the study experiments/studies/rate-ladder.json: the
+experiment's consolidated specimen (runs/<name>/consolidated.h5) sheared monotonically in the
+positive direction to a common strain (LADDER_STRAIN, default 5 %) at each rate of a ladder
+(RATES, default 10 5 2 1 1/s), and once more at the fastest rate with numerics.dt_factor 5 %
+larger, a change that should not matter: its difference is the chaos floor. Each point is a make
+target (runs/<name>/rate-check/ladder/mono_<rate>.h5), one thread each. This script then only
+reads them. Each rate is compared
 with the next slower one on a strain grid (rate_check.curve_error: RMS of the tau and p'
 differences over the slower run's peak |tau|, the larger of the two). A rate is converged as far
 as the ladder can tell when that error lies within the floor. Written: ladder.md and ladder.csv
@@ -31,13 +32,11 @@ def rate_name(rate):
     return f"{rate:g}".replace(".", "p")
 
 
-def wanted_runs(rates, dt_factor):
-    """(name, overrides) of every run of the ladder: one per rate, then the replica."""
-    runs = [(f"mono_{rate_name(r)}", [f"monotonic.strain_rate={r!r}"]) for r in rates]
-    runs.append((f"mono_{rate_name(rates[0])}_replica",
-                 [f"monotonic.strain_rate={rates[0]!r}",
-                  f"numerics.dt_factor={dt_factor * 1.05!r}"]))
-    return runs
+def run_names(rates):
+    """(checkpoint name, key) of every run of the ladder: one per rate (fastest first), then
+    the replica of the fastest, as experiments/studies/rate-ladder.json names them."""
+    return [(f"mono_{rate_name(r)}", r) for r in rates] + \
+        [(f"mono_{rate_name(rates[0])}_replica", "replica")]
 
 
 def ladder_rows(rates, curves, costs):
@@ -106,11 +105,9 @@ def write_atomically(path, text):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--run", required=True, help="run folder (runs/<exp>) with consolidated.h5")
-    ap.add_argument("--config", required=True, help="the experiment's JSON file")
-    ap.add_argument("--bin", required=True, help="folder of the stage and tool executables")
+    ap.add_argument("--bin", required=True, help="folder of the tool executables")
     ap.add_argument("--rates", default="10 5 2 1", help="shear rates in 1/s (default: 10 5 2 1)")
     ap.add_argument("--strain", type=float, default=0.05, help="common strain (default 0.05)")
-    ap.add_argument("--jobs", type=int, default=2, help="runs at a time (default 2)")
     args = ap.parse_args()
 
     try:
@@ -120,31 +117,16 @@ def main():
     if len(rates) < 2 or rates[-1] <= 0 or not 0 < args.strain <= 0.5:
         raise SystemExit("rate_ladder: needs at least two positive rates and 0 < --strain <= 0.5")
     source = os.path.join(args.run, "consolidated.h5")
-    if not os.path.exists(source):
-        raise SystemExit(f"rate_ladder: {source} is missing (run the experiment's consolidation)")
-    with open(args.config, encoding="utf-8") as f:
-        dt_factor = float(json.load(f).get("numerics", {}).get("dt_factor", 0.8))
     out_dir = os.path.join(args.run, "rate-check", "ladder")
-    os.makedirs(out_dir, exist_ok=True)
-    events = os.path.join(out_dir, "events.jsonl")
-    common = [f"monotonic.max_strain={args.strain!r}", "numerics.threads=1",
-              "numerics.share_cores=false"]
-    runs = wanted_runs(rates, dt_factor)
-    commands = []
-    for (name, overrides), rate in zip(runs, rates + [rates[0]]):
-        checkpoint = os.path.join(out_dir, name + ".h5")
-        if not os.path.exists(checkpoint):
-            command = [os.path.join(args.bin, "dem-shear"), "--config", args.config, "--in",
-                       source, "--out", checkpoint, "--monotonic", "+", "--events", events]
-            for o in common + overrides:
-                command += ["--set", o]
-            commands.append((rate, command))
-    # The slowest rate first: its run is the longest, so it sets the ladder's span.
-    rate_check.run_side_by_side([c for _, c in sorted(commands, key=lambda rc: rc[0])],
-                                args.jobs, tag="rate_ladder")
+    names = run_names(rates)
+    missing = [n for n, _ in names if not os.path.exists(os.path.join(out_dir, n + ".h5"))]
+    if missing:
+        raise SystemExit(f"rate_ladder: {', '.join(missing)} missing in {out_dir}: run make "
+                         "rate-ladder, which runs the study experiments/studies/rate-ladder.json "
+                         "first")
 
     curves, costs = {}, {}
-    for (name, _), key in zip(runs, rates + ["replica"]):
+    for name, key in names:
         checkpoint = os.path.join(out_dir, name + ".h5")
         series = os.path.join(out_dir, name + ".series.csv")
         lineage = os.path.join(out_dir, name + ".lineage.json")

@@ -1,17 +1,18 @@
 #!/usr/bin/env python3
 """Does a liquefied specimen recover its stress, and after how much strain?
 
-`make recovery-check EXP=<name>` runs, from runs/<name>/consolidated.h5:
+`make recovery-check EXP=<name>` runs the study experiments/studies/recovery-check.json, from
+runs/<name>/consolidated.h5:
   1. the cyclic stage until initial liquefaction (p' < 0.05 p'0; cyclic.stop_at_liquefaction,
      at most 60 cycles) into recovery-check/liquefied.h5;
   2. from there, constant-volume shear in one direction (away from the strain at liquefaction)
-     over --travel of strain, at cyclic.strain_rate and at half of it (the branches' dem-shear
-     --to-strain, which shears as the cyclic stage does), into recovery-check/shear_<rate>.h5;
-and writes recovery-check/recovery_check.md: per rate, the strain travelled from liquefaction
+     over a strain travel, at cyclic.strain_rate and at half of it (dem-shear --travel, which
+     shears as the cyclic stage does), into recovery-check/shear_rate.h5 and
+     shear_half_rate.h5;
+then this script, which only reads them, writes recovery-check/recovery_check.md: per rate, the strain travelled from liquefaction
 until p' regains 5 %, 50 % and 100 % of p'0 and the coordination Z = 2C/N there, and the
 difference between the two rates. A stress-controlled cyclic stage can show cyclic mobility only
-when that travel fits within its strain cap, cyclic.max_strain on either side. Stages whose
-output exists are not run again.
+when that travel fits within its strain cap, cyclic.max_strain on either side.
 """
 import argparse
 import json
@@ -25,12 +26,20 @@ import tables as tb  # noqa: E402
 FRACTIONS = (0.05, 0.5, 1.0)
 
 
-def run(command):
+def export_series(command):
+    """Runs a reading tool (dem-series); stops with its status."""
     print("recovery_check: " + " ".join(command), flush=True)
     done = subprocess.run(command)
     if done.returncode != 0:
         sys.exit(f"recovery_check: error: {os.path.basename(command[0])} failed "
                  f"(exit {done.returncode})")
+
+
+def require(path):
+    if not os.path.exists(path):
+        sys.exit(f"recovery_check: error: {path} is missing: run make recovery-check, which runs "
+                 "the study experiments/studies/recovery-check.json first")
+    return path
 
 
 def inspect(bin_dir, path):
@@ -44,7 +53,7 @@ def inspect(bin_dir, path):
 def shear_rows(bin_dir, checkpoint):
     table = checkpoint[:-3] + ".csv"
     if not os.path.exists(table) or os.path.getmtime(table) < os.path.getmtime(checkpoint):
-        run([os.path.join(bin_dir, "dem-series"), checkpoint, "--csv", table])
+        export_series([os.path.join(bin_dir, "dem-series"), checkpoint, "--csv", table])
     series = tb.Series(table)
     return series.rows(series.last_segment(prefix="shear"))
 
@@ -75,23 +84,18 @@ def main():
                         help="strain to shear over after liquefaction (fraction)")
     args = parser.parse_args()
     folder = os.path.join(args.run, "recovery-check")
-    os.makedirs(folder, exist_ok=True)
     resolved = json.loads(subprocess.run(
         [os.path.join(args.bin, "dem-config"), "--resolve", args.config], capture_output=True,
         text=True, check=True).stdout)
     rate = float(resolved["cyclic"]["strain_rate"])
-    events = ["--events", os.path.join(folder, "events.jsonl")]
-    liquefied = os.path.join(folder, "liquefied.h5")
-    if not os.path.exists(liquefied):
-        run([os.path.join(args.bin, "dem-cyclic"), "--config", args.config, "--in",
-             os.path.join(args.run, "consolidated.h5"), "--out", liquefied, *events,
-             "--set", "cyclic.stop_at_liquefaction=true", "--set", "cyclic.cycles=60"])
+    liquefied = require(os.path.join(folder, "liquefied.h5"))
     state = inspect(args.bin, liquefied)
     half_cycles = None
     with open(os.path.join(folder, "events.jsonl"), encoding="utf-8") as f:
         for line in f:
             event = json.loads(line)
-            if event.get("status") == "ok" and event.get("output") == liquefied:
+            if event.get("status") == "ok" and \
+                    os.path.normpath(event.get("output", "")) == os.path.normpath(liquefied):
                 half_cycles = event["summary"].get("half_cycles_to_initial_liquefaction")
     p0 = float(inspect(args.bin, os.path.join(args.run, "consolidated.h5"))["p"])
     if state["p"] >= 0.05 * p0:
@@ -99,15 +103,8 @@ def main():
     start = float(state["strain_zx"])
     target = start + (args.travel if start <= 0 else -args.travel)
     results = {}
-    for label, r in (("rate", rate), ("half rate", rate / 2)):
-        out = os.path.join(folder, f"shear_{r:g}.h5")
-        if not os.path.exists(out):
-            # Past liquefaction p' is near 0 and any rate breaks the inertial-number limit,
-            # which the comparison of the two rates is there to judge.
-            run([os.path.join(args.bin, "dem-shear"), "--config", args.config, "--in", liquefied,
-                 "--out", out, *events, "--to-strain", repr(target),
-                 "--set", f"cyclic.strain_rate={r!r}", "--set", 'cyclic.rate_mode="fixed"',
-                 "--set", "numerics.max_inertial_number=1000"])
+    for label, name, r in (("rate", "shear_rate", rate), ("half rate", "shear_half_rate", rate / 2)):
+        out = require(os.path.join(folder, name + ".h5"))
         results[label] = (r, recovery(shear_rows(args.bin, out), start, p0))
     lines = ["# Stress recovery after liquefaction", "",
              f"From `{args.run}/consolidated.h5` (p'0 = {p0 / 1e3:.1f} kPa) the cyclic stage ran "

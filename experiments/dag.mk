@@ -13,17 +13,17 @@ CONFIG := $(EXPERIMENTS)/$(EXP).json
 SEED_SET := $(if $(SEED),--set numerics.seed=$(SEED))
 P := $(R)/params
 STAGE_BINS := $(BIN)/dem-specimen $(BIN)/dem-consolidate $(BIN)/dem-cyclic $(BIN)/dem-shear
-# LAUNCH=slurm puts scripts/launch-stage in front of every stage command, so that each stage
+# LAUNCH=slurm puts pipeline/make/launch-stage in front of every stage command, so that each stage
 # runs as a Slurm job named after its checkpoint (<exp>/<checkpoint>; docs/cluster.md). With
 # LAUNCH=local this is empty and make runs the stage command itself.
-LAUNCH_STAGE = $(if $(filter slurm,$(LAUNCH)),scripts/launch-stage --job-name \
+LAUNCH_STAGE = $(if $(filter slurm,$(LAUNCH)),pipeline/make/launch-stage --job-name \
   $(patsubst $(RUNS)/%,%,$(basename $@)) -- )
 
 # Parameter stamps and the branch list, regenerated from the experiment file on every make;
 # a stamp's time changes only when its content does.
-$(R)/dag.mk: $(CONFIG) scripts/experiment_stamps.py FORCE
+$(R)/dag.mk: $(CONFIG) pipeline/make/experiment_stamps.py FORCE
 	@mkdir -p $(R)
-	@$(PYTHON) scripts/experiment_stamps.py $(CONFIG) $(R) $(SEED)
+	@$(PYTHON) pipeline/make/experiment_stamps.py $(CONFIG) $(R) $(SEED)
 -include $(R)/dag.mk
 
 STATES := a $(BRANCHES)

@@ -1,7 +1,9 @@
 // dem-shear: constant-volume simple shear, either on to a target strain of the cyclic
-// stage's convention (--to-strain G, the branches [b]-[e]) or monotonically from the start of
-// the stage to +-monotonic.max_strain (--monotonic + or -). The rate follows the section's
-// rate_mode (monotonic, or cyclic for the branches): fixed, or set from p' at every sample.
+// stage's convention (--to-strain G, the branches [b]-[e]), over a strain G towards the other
+// side of zero (--travel G: the recovery check's one-way shear of a liquefied state), or
+// monotonically from the start of the stage to +-monotonic.max_strain (--monotonic + or -).
+// The rate follows the section's rate_mode (monotonic, or cyclic for the branches): fixed, or
+// set from p' at every sample.
 #include <cmath>
 #include <cstdio>
 
@@ -30,7 +32,14 @@ void shear(StageRun& run) {
     series_name = std::string("monotonic_") + (sign == "+" ? "pos" : "neg");
   } else {
     reference = ctl.value("strain_reference_m", shear_displacement(s));
-    target = run.arguments["to_strain"].get<double>();
+    if (run.arguments.contains("travel")) {
+      // Away from the side the state is on: a liquefied state sheared on until it recovers.
+      const double now = shear_strain(s, reference);
+      const double travel = run.arguments["travel"].get<double>();
+      target = now <= 0.0 ? now + travel : now - travel;
+    } else {
+      target = run.arguments["to_strain"].get<double>();
+    }
     series_name = "shear_to_" + std::to_string(target);
   }
   LoadingLoop loop(run, series_name, reference);
@@ -80,31 +89,46 @@ int main(int argc, char** argv) {
   spec.accepted_kinds = {"consolidated", "reconsolidated", "cyclic", "sheared"};
   spec.add_options = [](CLI::App& app) {
     auto to_strain = std::make_shared<double>(0.0);
+    auto travel = std::make_shared<double>(0.0);
     auto monotonic = std::make_shared<std::string>();
     auto* t =
         app.add_option("--to-strain", *to_strain, "target gamma_zx as a fraction (-0.03 is -3 %)");
+    auto* v = app.add_option("--travel", *travel,
+                             "strain to shear over towards the other side of zero, as a fraction "
+                             "(from gamma to gamma + G when gamma <= 0, else to gamma - G)");
     auto* m = app.add_option("--monotonic", *monotonic, "monotonic shear direction: + or -")
                   ->check(CLI::IsMember({"+", "-"}));
-    t->excludes(m);
-    m->excludes(t);
-    return std::function<nlohmann::json()>([to_strain, monotonic, t] {
+    t->excludes(m)->excludes(v);
+    v->excludes(m)->excludes(t);
+    m->excludes(t)->excludes(v);
+    return std::function<nlohmann::json()>([to_strain, travel, monotonic, t, v] {
       if (t->count() > 0) return nlohmann::json{{"to_strain", *to_strain}};
+      if (v->count() > 0) return nlohmann::json{{"travel", *travel}};
       if (!monotonic->empty()) return nlohmann::json{{"monotonic", *monotonic}};
       return nlohmann::json::object();
     });
   };
   spec.validate = [](const StageRun& run) {
-    if (run.arguments.empty()) throw std::invalid_argument("give --to-strain G or --monotonic +|-");
+    if (run.arguments.empty())
+      throw std::invalid_argument("give --to-strain G, --travel G or --monotonic +|-");
     const std::string& kind = run.input->extras.kind;
     const bool monotonic = run.arguments.contains("monotonic");
     if (monotonic && kind != "consolidated" && kind != "reconsolidated")
       throw std::invalid_argument(
           "--monotonic needs a consolidated or reconsolidated state, got '" + kind + "'");
+    const std::string option = run.arguments.contains("travel") ? "--travel" : "--to-strain";
     if (!monotonic && kind != "cyclic" && kind != "sheared")
-      throw std::invalid_argument("--to-strain continues a cyclic or sheared state, got '" + kind +
+      throw std::invalid_argument(option + " continues a cyclic or sheared state, got '" + kind +
                                   "'");
-    if (!monotonic && !std::isfinite(run.arguments["to_strain"].get<double>()))
+    if (run.arguments.contains("to_strain") &&
+        !std::isfinite(run.arguments["to_strain"].get<double>()))
       throw std::invalid_argument("--to-strain must be a finite fraction");
+    if (run.arguments.contains("travel")) {
+      const double travel = run.arguments["travel"].get<double>();
+      if (!(travel > 0.0 && travel <= 1.0))
+        throw std::invalid_argument("--travel must be a strain in (0, 1], got " +
+                                    std::to_string(travel));
+    }
   };
   spec.protocol = shear;
   return stage_main(argc, argv, spec);

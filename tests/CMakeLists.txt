@@ -30,6 +30,14 @@ add_test(NAME e2e.tiny_dag
          COMMAND bash ${CMAKE_SOURCE_DIR}/tests/e2e/tiny_dag.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
 set_tests_properties(e2e.tiny_dag PROPERTIES LABELS e2e TIMEOUT 900 RUN_SERIAL TRUE
                      ENVIRONMENT ${dem_test_environment})
+# A side study (make rate-ladder on tiny) killed with SIGKILL, make and stage together, then
+# run again: finished points are kept, the killed one leaves nothing, the tables equal an
+# uninterrupted run's.
+add_test(NAME e2e.study_interrupt
+         COMMAND bash ${CMAKE_SOURCE_DIR}/tests/e2e/study_interrupt.sh ${CMAKE_SOURCE_DIR}
+                 ${CMAKE_BINARY_DIR})
+set_tests_properties(e2e.study_interrupt PROPERTIES LABELS e2e TIMEOUT 600 RUN_SERIAL TRUE
+                     ENVIRONMENT ${dem_test_environment})
 # SIGKILL mid-DAG, a full disk, an impossible output folder, damaged inputs.
 add_test(NAME e2e.faults
          COMMAND bash ${CMAKE_SOURCE_DIR}/tests/e2e/faults.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
@@ -87,6 +95,11 @@ add_test(NAME analysis.modulus_curve
                  ${CMAKE_BINARY_DIR})
 set_tests_properties(analysis.modulus_curve PROPERTIES LABELS analysis TIMEOUT 600
                      ENVIRONMENT ${dem_test_environment})
+# The side studies' points, overrides and make rules (pipeline/make/study.py; dem-config only).
+add_test(NAME analysis.study
+         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/analysis/study_test.py
+                 ${CMAKE_BINARY_DIR})
+set_tests_properties(analysis.study PROPERTIES LABELS analysis)
 dem_analysis_script_test(recovery_check)
 dem_analysis_script_test(liquefaction_curve)
 dem_analysis_script_test(stage_timeline)

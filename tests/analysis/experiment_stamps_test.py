@@ -1,4 +1,4 @@
-"""scripts/experiment_stamps.py: stamps per stage group, the seed override of `make seeds`."""
+"""pipeline/make/experiment_stamps.py: stamps per stage group, the seed override of `make seeds`."""
 import json
 import os
 import subprocess
@@ -6,7 +6,8 @@ import sys
 import tempfile
 import unittest
 
-SCRIPT = os.path.join(os.path.dirname(__file__), "..", "..", "scripts", "experiment_stamps.py")
+SCRIPT = os.path.join(os.path.dirname(__file__), "..", "..", "pipeline", "make",
+                      "experiment_stamps.py")
 TINY = os.path.join(os.path.dirname(__file__), "..", "..", "experiments", "tiny.json")
 
 

@@ -108,8 +108,8 @@ class TinyModulusCurve(unittest.TestCase):
         self.assertIn("Hardin–Drnevich", report)
         self.assertIn("Darendeli", report)
         self.assertTrue(os.path.getsize(os.path.join(self.out, "modulus_curve.png")) > 1000)
-        again = subprocess.run(["make", "-n", "-f", os.path.join(self.out, "modulus.mk"),
-                                "modulus-targets"], capture_output=True, text=True,
+        again = subprocess.run(["make", "-n", "-f", os.path.join(self.out, "study.mk"),
+                                "study-targets"], capture_output=True, text=True,
                                env=self.environment)
         self.assertEqual(again.returncode, 0, again.stderr)
         self.assertNotIn("dem-cyclic", again.stdout)
@@ -119,7 +119,7 @@ class TinyModulusCurve(unittest.TestCase):
         os.makedirs(empty, exist_ok=True)
         done = subprocess.run(
             ["/usr/bin/python3", os.path.join(REPOSITORY, "analysis", "modulus_curve.py"),
-             "summary", "--config", os.path.join(self.experiments, "tiny.json"), "--out", empty,
+             "--config", os.path.join(self.experiments, "tiny.json"), "--out", empty,
              "--bin", os.path.join(BUILD_DIR, "bin")], capture_output=True, text=True)
         self.assertNotEqual(done.returncode, 0)
         self.assertEqual(len(done.stderr.strip().splitlines()), 1, done.stderr)

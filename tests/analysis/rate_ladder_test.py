@@ -19,11 +19,9 @@ def curve(p_offset):
 
 class RateLadder(unittest.TestCase):
     def test_one_run_per_rate_and_a_replica_of_the_fastest(self):
-        runs = rate_ladder.wanted_runs([10.0, 2.5], 0.8)
-        self.assertEqual([name for name, _ in runs], ["mono_10", "mono_2p5", "mono_10_replica"])
-        self.assertEqual(runs[1][1], ["monotonic.strain_rate=2.5"])
-        self.assertEqual(runs[2][1][0], "monotonic.strain_rate=10.0")
-        self.assertAlmostEqual(float(runs[2][1][1].split("=")[1]), 0.84, places=12)
+        runs = rate_ladder.run_names([10.0, 2.5])
+        self.assertEqual(runs, [("mono_10", 10.0), ("mono_2p5", 2.5),
+                                ("mono_10_replica", "replica")])
 
     def test_each_rate_against_the_next_slower_and_the_floor(self):
         # Peak tau 40 kPa: p' offsets of 8 and 2 kPa between neighbours are errors of 0.2 and

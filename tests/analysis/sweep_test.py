@@ -1,4 +1,4 @@
-"""scripts/sweep.py: a sweep's branches, the stages they share, the make fragment and the
+"""pipeline/make/study.py: a sweep's branches, the stages they share, the make fragment and the
 refusals of bad sweep files. Runs no stage: make -n reads the fragment against stand-in
 binaries."""
 import json
@@ -10,8 +10,10 @@ import unittest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SOURCE = os.path.abspath(os.path.join(HERE, "..", ".."))
-sys.path.insert(0, os.path.join(SOURCE, "scripts"))
-import sweep  # noqa: E402
+sys.path.insert(0, os.path.join(SOURCE, "pipeline", "make"))
+sys.path.insert(0, os.path.join(SOURCE, "analysis"))
+import study as sweep  # noqa: E402
+import sweep_summary  # noqa: E402
 
 
 def write(path, content):
@@ -118,7 +120,7 @@ class SweepTest(unittest.TestCase):
         self.assertTrue(all(line.startswith(os.path.join(self.bin, "dem-")) for line in local),
                         local)
         slurm = self.dry_run(makefile, "LAUNCH=slurm")
-        launcher = os.path.join(SOURCE, "scripts", "launch-stage")
+        launcher = os.path.join(SOURCE, "pipeline", "make", "launch-stage")
         names = []
         for local_line, slurm_line in zip(local, slurm.stdout.splitlines()):
             prefix, _, command = slurm_line.partition(" -- ")
@@ -153,24 +155,24 @@ class SweepTest(unittest.TestCase):
         summary = {"half_cycles_to_initial_liquefaction": 2,
                    "reversals": [reversal(0.001), reversal(-0.002), reversal(0.055),
                                  reversal(-0.115), reversal(0.15, True), reversal(-0.12)]}
-        strains = sweep.recovered_reversals(summary)
+        strains = sweep_summary.recovered_reversals(summary)
         self.assertEqual(len(strains), 2)
         self.assertAlmostEqual(strains[0], 5.5)
         self.assertAlmostEqual(strains[1], -11.5)
-        self.assertEqual(sweep.reversal_text(strains), "+5.5 -11.5")
+        self.assertEqual(sweep_summary.reversal_text(strains), "+5.5 -11.5")
         summary["half_cycles_to_initial_liquefaction"] = 4
-        self.assertEqual(sweep.reversal_text(sweep.recovered_reversals(summary)), "none")
+        self.assertEqual(sweep_summary.reversal_text(sweep_summary.recovered_reversals(summary)), "none")
         summary["half_cycles_to_initial_liquefaction"] = -1
-        self.assertIsNone(sweep.recovered_reversals(summary))
-        self.assertIsNone(sweep.reversal_text(None))
+        self.assertIsNone(sweep_summary.recovered_reversals(summary))
+        self.assertIsNone(sweep_summary.reversal_text(None))
 
     def test_points_without_a_number_for_the_first_key_stay_out_of_the_figure(self):
         rows = [{"walls": True, "e0": 0.74}, {"walls": False, "e0": 0.75},
                 {"generation_mu": 0.1, "e0": 0.72}]
-        sweep.plot(rows, ["specimen.walls", "specimen.generation_mu"], self.root)
+        sweep_summary.plot(rows, ["specimen.walls", "specimen.generation_mu"], self.root)
         self.assertFalse(os.path.exists(os.path.join(self.root, "summary.png")))
         rows += [{"walls": 0.5, "e0": 0.73}]
-        sweep.plot(rows, ["specimen.walls", "specimen.generation_mu"], self.root)
+        sweep_summary.plot(rows, ["specimen.walls", "specimen.generation_mu"], self.root)
         try:
             import matplotlib  # noqa: F401
         except ImportError:
@@ -193,8 +195,8 @@ class SweepTest(unittest.TestCase):
         for content, reason in cases:
             with self.subTest(content=content):
                 path = self.sweep_file(content)
-                result = subprocess.run([sys.executable, os.path.join(SOURCE, "scripts",
-                                                                      "sweep.py"),
+                result = subprocess.run([sys.executable, os.path.join(SOURCE, "pipeline",
+                                                                      "make", "study.py"),
                                          "makefile", path, "--runs", self.runs],
                                         capture_output=True, text=True)
                 self.assertEqual(result.returncode, 1)

@@ -70,8 +70,8 @@ mk run-experiment EXP=tiny RUNS="$work/slurm" LAUNCH=slurm >"$work/slurm.log" 2>
   { cat "$work/slurm.log"; fail "DAG through Slurm failed"; }
 t2=$(now)
 echo "tiny DAG, make -j2: local $(seconds "$t0" "$t1") s, through Slurm $(seconds "$t1" "$t2") s"
-[ "$(grep -c '^scripts/launch-stage --job-name tiny/' "$work/slurm.log")" -eq 16 ] ||
-  fail "expected 16 stage commands through scripts/launch-stage"
+[ "$(grep -c '^pipeline/make/launch-stage --job-name tiny/' "$work/slurm.log")" -eq 16 ] ||
+  fail "expected 16 stage commands through pipeline/make/launch-stage"
 if grep -q 'launch-stage' "$work/local.log"; then fail "LAUNCH=local went through the launcher"; fi
 events_of "$work/local/tiny/events.jsonl" | sort > "$work/local.events"
 events_of "$work/slurm/tiny/events.jsonl" | sort > "$work/slurm.events"
@@ -105,7 +105,7 @@ no_temporaries "$work/slurm/tiny-seed-1"
 tail -n 1 "$work/slurm/tiny-seed-1/events.jsonl" | grep -q '"status":"failed"' || fail "failure not recorded"
 tail -n 1 "$work/slurm/tiny-seed-1/events.jsonl" | grep -q '"slurm_job_id"' || fail "failed event names no job"
 # A stage that fails once running (wrong kind of input): its error comes back through srun.
-if scripts/launch-stage "$bin/dem-cyclic" --config experiments/tiny.json \
+if pipeline/make/launch-stage "$bin/dem-cyclic" --config experiments/tiny.json \
      --in "$work/slurm/tiny/specimen.h5" --out "$work/wrong.h5" 2>"$work/wrong.err"; then
   fail "cyclic shear of a specimen succeeded through Slurm"
 fi
@@ -198,7 +198,7 @@ grep -q '^launch-stage: error: no Slurm controller answers' "$work/nocluster.log
 echo "LAUNCH=slurm without a cluster failed in $(seconds "$t0" "$(now)") s"
 mkdir -p "$work/nosrun"
 ln -s "$(command -v "$python")" "$work/nosrun/python3"
-if PATH=$work/nosrun "$python" scripts/launch-stage "$bin/dem-specimen" --config experiments/tiny.json \
+if PATH=$work/nosrun "$python" pipeline/make/launch-stage "$bin/dem-specimen" --config experiments/tiny.json \
      --out "$work/x.h5" 2>"$work/nosrun.err"; then
   fail "the launcher ran without srun"
 fi
