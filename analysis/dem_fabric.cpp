@@ -10,7 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "checkpoint_tables.hpp"
+#include "grain_contacts.hpp"
 #include "dem/pipeline/atomic_file.hpp"
 #include "dem/pipeline/checkpoint.hpp"
 #include "fabric.hpp"

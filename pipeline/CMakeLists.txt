@@ -14,3 +14,15 @@ target_include_directories(dem_pipeline PUBLIC ${HDF5_INCLUDE_DIRS})
 # dem-config: the experiment schema for users (key reference, JSON Schema, a resolved file).
 add_executable(dem-config tools/dem_config.cpp)
 target_link_libraries(dem-config PRIVATE dem_pipeline CLI11::CLI11)
+
+# The tools that read checkpoints for users and for the studies: dem-inspect (summary),
+# dem-series (the lineage's series as CSV), dem-provenance (lineage, replay verification,
+# archive).
+add_executable(dem-inspect tools/dem_inspect.cpp)
+target_link_libraries(dem-inspect PRIVATE dem_pipeline CLI11::CLI11)
+
+add_executable(dem-series tools/dem_series.cpp)
+target_link_libraries(dem-series PRIVATE dem_pipeline CLI11::CLI11)
+
+add_executable(dem-provenance tools/dem_provenance.cpp)
+target_link_libraries(dem-provenance PRIVATE dem_pipeline CLI11::CLI11)

@@ -10,17 +10,19 @@
 #include <nlohmann/json.hpp>
 
 #include "../pipeline/scenes.hpp"
-#include "checkpoint_tables.hpp"
 #include "dem/measure.hpp"
 #include "dem/pipeline/checkpoint.hpp"
+#include "dem/pipeline/series_csv.hpp"
 #include "dem/pipeline/series_recorder.hpp"
 #include "dem/pipeline/state_hash.hpp"
+#include "grain_contacts.hpp"
 #include "tool_runner.hpp"
 
 namespace dem::analysis {
 namespace {
 
 using dem::pipeline::CheckpointExtras;
+using dem::pipeline::lineage_series_csv;
 using dem::pipeline::test::Boundary;
 using dem::pipeline::test::make_scene;
 using dem::pipeline::test::ScratchDir;

@@ -4,7 +4,7 @@
 # hash by state hash, then what a user relies on: every stage's event names its Slurm job, a
 # failing stage fails its make target with the stage's one-line error and no checkpoint, a
 # cancelled job fails its target and leaves no checkpoint and make resumes, a sweep's shared
-# stages run once, and without a cluster LAUNCH=slurm stops at once with one line. The cluster
+# stages run once, the side studies rate-ladder and rate-check give the local tables, and without a cluster LAUNCH=slurm stops at once with one line. The cluster
 # is down at the end, with no daemon left. Needs root (the Slurm daemons); installs slurm-wlm
 # and munge when they are missing.
 #   tests/e2e/slurm_tiny_dag.sh SOURCE_DIR BUILD_DIR [PYTHON]
@@ -175,6 +175,44 @@ done
 [ -s "$work/sweep/tiny-csr/summary.md" ] || fail "no sweep summary"
 [ -s "$work/sweep/tiny-csr/liquefaction_curve.png" ] || fail "no liquefaction curve figure"
 grep -q '^| 0.2 |' "$work/sweep/tiny-csr/liquefaction_curve.md" || fail "no CSR 0.2 row in the curve"
+
+# --- Side studies through Slurm: rate-ladder and rate-check on the tiny DAGs above, each point
+# a Slurm job; the same state hashes and tables as locally (all but the wall-time column).
+ladder_table() {
+  "$python" - "$1" <<'EOF'
+import csv, sys
+for row in csv.DictReader(open(sys.argv[1])):
+    row.pop("stage_s")
+    print(sorted(row.items()))
+EOF
+}
+t0=$(now)
+for where in local slurm; do
+  mk -o build rate-ladder rate-check EXP=tiny RUNS="$work/$where" LAUNCH=$where RATES="20 10" \
+    LADDER_STRAIN=0.01 >"$work/studies-$where.log" 2>&1 ||
+    { cat "$work/studies-$where.log"; fail "rate-ladder and rate-check ($where) failed"; }
+done
+echo "rate-ladder and rate-check on tiny, locally and through Slurm: $(seconds "$t0" "$(now)") s"
+[ "$(grep -c 'launch-stage --job-name tiny/rate-check/ladder/' "$work/studies-slurm.log")" -eq 3 ] ||
+  fail "expected the ladder's 3 points as Slurm jobs"
+[ "$(grep -c 'launch-stage --job-name tiny/rate-check/[a-z_]* ' "$work/studies-slurm.log")" -eq 3 ] ||
+  fail "expected the rate check's 3 points as Slurm jobs"
+if grep -q 'launch-stage' "$work/studies-local.log"; then fail "LAUNCH=local went through the launcher"; fi
+for folder in rate-check rate-check/ladder; do
+  events_of "$work/local/tiny/$folder/events.jsonl" | awk '{print $1, $2}' >"$work/study-local.hashes"
+  events_of "$work/slurm/tiny/$folder/events.jsonl" | awk '{print $1, $2}' >"$work/study-slurm.hashes"
+  [ "$(wc -l <"$work/study-slurm.hashes")" -eq 3 ] || fail "expected 3 ok events in $folder"
+  diff <(sort "$work/study-local.hashes") <(sort "$work/study-slurm.hashes") >&2 ||
+    fail "$folder: state hashes through Slurm differ from the local run"
+  if events_of "$work/slurm/tiny/$folder/events.jsonl" | awk '$3 == "-"' | grep -q .; then
+    fail "$folder: a point's event names no Slurm job"
+  fi
+done
+diff <(ladder_table "$work/local/tiny/rate-check/ladder/ladder.csv") \
+  <(ladder_table "$work/slurm/tiny/rate-check/ladder/ladder.csv") >&2 ||
+  fail "ladder.csv through Slurm differs from the local one"
+diff "$work/local/tiny/rate-check/rate_check.md" "$work/slurm/tiny/rate-check/rate_check.md" >&2 ||
+  fail "rate_check.md through Slurm differs from the local one"
 
 # --- Down: no daemon left; down again and LAUNCH=slurm without a cluster fail softly / at once.
 scripts/slurm-local down 2>/dev/null || fail "down failed"

@@ -1,11 +1,10 @@
-#include "checkpoint_tables.hpp"
+#include "dem/pipeline/series_csv.hpp"
 
 #include <algorithm>
-#include <cmath>
 #include <cstdio>
 #include <stdexcept>
 
-namespace dem::analysis {
+namespace dem::pipeline {
 
 namespace {
 
@@ -28,7 +27,7 @@ void append_number(std::string& out, double value) {
 
 }  // namespace
 
-std::string lineage_series_csv(const std::vector<dem::pipeline::CheckpointExtras::Series>& series) {
+std::string lineage_series_csv(const std::vector<CheckpointExtras::Series>& series) {
   std::vector<std::string> columns;
   for (const auto& s : series)
     for (const std::string& c : s.columns)
@@ -66,23 +65,4 @@ std::string lineage_series_csv(const std::vector<dem::pipeline::CheckpointExtras
   return out;
 }
 
-GrainContacts grain_contacts(const dem::System& loaded) {
-  dem::System system = loaded;
-  system.compute_forces();
-  const dem::PairList& pairs = system.pairs;
-  const dem::Particles& particles = system.particles;
-  GrainContacts out;
-  out.grains = particles.grain_count();
-  for (size_t c = 0; c < pairs.size(); ++c) {
-    const dem::ContactHistory history = pairs.history(c);
-    if (!history.active || !(pairs.normal_spring[c] > 0.0)) continue;
-    if (particles.kind[pairs.p1[c]] != dem::Kind::grain ||
-        particles.kind[pairs.p2[c]] != dem::Kind::grain)
-      continue;
-    out.normals.push_back(history.normal);
-    out.normal_forces.push_back(pairs.normal_spring[c]);
-  }
-  return out;
-}
-
-}  // namespace dem::analysis
+}  // namespace dem::pipeline

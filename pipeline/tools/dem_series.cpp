@@ -11,9 +11,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "checkpoint_tables.hpp"
 #include "dem/pipeline/atomic_file.hpp"
 #include "dem/pipeline/checkpoint.hpp"
+#include "dem/pipeline/series_csv.hpp"
 
 namespace {
 
@@ -78,7 +78,7 @@ int main(int argc, char** argv) {
     if (checkpoint.extras.series.empty())
       throw std::runtime_error(path + ": the checkpoint holds no sampled series");
     dem::pipeline::write_text_atomically(
-        csv_path, dem::analysis::lineage_series_csv(checkpoint.extras.series));
+        csv_path, dem::pipeline::lineage_series_csv(checkpoint.extras.series));
     if (!json_path.empty())
       dem::pipeline::write_text_atomically(json_path,
                                            lineage_summary(path, checkpoint).dump(2) + "\n");
