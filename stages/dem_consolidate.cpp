@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdio>
 
-#include "dem/pipeline/config.hpp"
 #include "dem/pipeline/loading_loop.hpp"
 #include "dem/pipeline/stress_servo.hpp"
 
@@ -23,19 +22,21 @@ void consolidate(StageRun& run) {
   const auto key = [&](const char* k) { return sec + "." + k; };
   System& s = run.system;
   apply_numerics(run);
-  const double target = number_at(run.config, key("p_target"));
-  const double tolerance = number_at(run.config, key("tolerance"));
-  const double max_rate_config = number_at(run.config, key("max_strain_rate"));
-  const double alpha = number_at(run.config, key("gain"));
-  const double unbalanced_limit = number_at(run.config, key("unbalanced_ratio"));
-  const uint64_t hold_steps = static_cast<uint64_t>(integer_at(run.config, key("hold_steps")));
-  const uint64_t max_steps = static_cast<uint64_t>(integer_at(run.config, key("max_steps")));
-  const bool zero_shear = flag_at(run.config, key("zero_shear_stress"));
-  std::vector<double> record_pressures = numbers_at(run.config, key("record_pressures"));
+  const ServoSettings servo = servo_settings(run.config, sec);
+  const LoopSettings numerics = loop_settings(run.config);
+  const double target = servo.p_target_pa;
+  const double tolerance = servo.tolerance;
+  const double max_rate_config = servo.max_strain_rate_per_s;
+  const double alpha = servo.gain;
+  const double unbalanced_limit = servo.unbalanced_ratio;
+  const uint64_t hold_steps = servo.hold_steps;
+  const uint64_t max_steps = servo.max_steps;
+  const bool zero_shear = servo.zero_shear_stress;
+  std::vector<double> record_pressures = servo.record_pressures_pa;
   nlohmann::json recorded = nlohmann::json::object();
 
   const double reference = run.extras.controller.value("strain_reference_m", shear_displacement(s));
-  LoadingLoop loop(run, sec, reference);
+  LoadingLoop loop(run, numerics, sec, reference);
   // The servo reads the stress every few steps: the boundary cannot respond faster anyway.
   const uint64_t servo_interval = 10;
   const double servo_time = servo_interval * s.numerics.dt;

@@ -13,7 +13,6 @@
 #include <cmath>
 #include <cstdio>
 
-#include "dem/pipeline/config.hpp"
 #include "dem/pipeline/hysteresis_loop.hpp"
 #include "dem/pipeline/loading_loop.hpp"
 
@@ -25,23 +24,18 @@ namespace {
 // The number of steps between two checks of the stress in the stress-controlled mode.
 constexpr uint64_t check_interval = 10;
 
-// What both modes read: the configuration and the state the stage starts from.
-struct CyclicSettings {
-  double p0;  // mean stress at the start (Pa)
-  int64_t cycles;
-  ShearRateControl rate;
-  bool stop_at_liquefaction;
-  int64_t samples_per_cycle;
+// What both modes read, once, at the start: the settings and the state the stage starts from.
+struct CyclicStart {
+  CyclicSettings section;  // the cyclic section
+  LoopSettings numerics;
+  double p0;                  // mean stress at the start (Pa)
   double strain_reference_m;  // boundary shear displacement at gamma_zx = 0
 };
 
-CyclicSettings read_settings(const StageRun& run) {
+CyclicStart read_start(const StageRun& run) {
   const nlohmann::json& ctl = run.extras.controller;
-  return {ctl.value("p0", stress_state(run.system).p),
-          integer_at(run.config, "cyclic.cycles"),
-          shear_rate_control(run.config, "cyclic"),
-          flag_at(run.config, "cyclic.stop_at_liquefaction"),
-          integer_at(run.config, "cyclic.samples_per_cycle"),
+  return {cyclic_settings(run.config), loop_settings(run.config),
+          ctl.value("p0", stress_state(run.system).p),
           ctl.value("strain_reference_m", shear_displacement(run.system))};
 }
 
@@ -67,14 +61,14 @@ void finish_cyclic(StageRun& run, LoadingLoop& loop, const ShearRateControl& rat
   run.summary = std::move(summary);
 }
 
-void stress_controlled(StageRun& run) {
+void stress_controlled(StageRun& run, const CyclicStart& start) {
   System& s = run.system;
-  const CyclicSettings set = read_settings(run);
-  const double p0 = set.p0;
+  const CyclicSettings& set = start.section;
+  const double p0 = start.p0;
   const int64_t cycles = set.cycles;
   const ShearRateControl& rate = set.rate;
-  const double csr = number_at(run.config, "cyclic.csr");
-  const double max_strain = number_at(run.config, "cyclic.max_strain");
+  const double csr = set.csr;
+  const double max_strain = set.max_strain;
   const int64_t samples_per_cycle = set.samples_per_cycle;
   const double amplitude = csr * p0;
   // A cycle's path is 4 amplitudes of tau while the specimen is stiff, up to 4 max_strain of
@@ -85,7 +79,7 @@ void stress_controlled(StageRun& run) {
       samples_per_cycle > 0 ? 3 * amplitude / samples_per_cycle : HUGE_VAL;
   const double strain_per_sample =
       samples_per_cycle > 0 ? 3 * max_strain / samples_per_cycle : HUGE_VAL;
-  LoadingLoop loop(run, "cyclic", set.strain_reference_m);
+  LoadingLoop loop(run, start.numerics, "cyclic", start.strain_reference_m);
   // The inertial mode's target is checked against the limit with the configuration.
   if (!rate.inertial) loop.check_quasi_static(rate.max_rate_per_s, "cyclic.strain_rate");
 
@@ -182,17 +176,17 @@ nlohmann::json loop_record(int64_t cycle, const LoopMeasures& m, double p, doubl
           {"loop_points", m.points}};
 }
 
-void strain_controlled(StageRun& run) {
+void strain_controlled(StageRun& run, const CyclicStart& start) {
   System& s = run.system;
-  const CyclicSettings set = read_settings(run);
-  const double p0 = set.p0;
+  const CyclicSettings& set = start.section;
+  const double p0 = start.p0;
   const int64_t cycles = set.cycles;
   const ShearRateControl& rate = set.rate;
-  const double amplitude = number_at(run.config, "cyclic.strain_amplitude");
+  const double amplitude = set.strain_amplitude;
   // A cycle's path is 4 amplitudes of gamma; a third of it per share, as in the stress mode.
   const double strain_per_sample =
       set.samples_per_cycle > 0 ? 3 * amplitude / set.samples_per_cycle : HUGE_VAL;
-  LoadingLoop loop(run, "cyclic", set.strain_reference_m);
+  LoadingLoop loop(run, start.numerics, "cyclic", start.strain_reference_m);
   if (!rate.inertial) loop.check_quasi_static(rate.max_rate_per_s, "cyclic.strain_rate");
   const double center = loop.strain();
 
@@ -270,10 +264,11 @@ void strain_controlled(StageRun& run) {
 
 void cyclic(StageRun& run) {
   apply_numerics(run);
-  if (string_at(run.config, "cyclic.control") == "strain")
-    strain_controlled(run);
+  const CyclicStart start = read_start(run);
+  if (start.section.strain_control)
+    strain_controlled(run, start);
   else
-    stress_controlled(run);
+    stress_controlled(run, start);
 }
 
 }  // namespace

@@ -1,7 +1,6 @@
 // dem-run: free dynamics for a number of steps with the boundaries held at rest.
 #include <cstdio>
 
-#include "dem/pipeline/config.hpp"
 #include "dem/pipeline/loading_loop.hpp"
 
 using namespace dem;
@@ -12,9 +11,10 @@ namespace {
 void free_run(StageRun& run) {
   System& s = run.system;
   apply_numerics(run);
+  const LoopSettings numerics = loop_settings(run.config);
   const nlohmann::json ctl = run.extras.controller;
   const uint64_t steps = run.arguments["steps"].get<uint64_t>();
-  LoadingLoop loop(run, "run", ctl.value("strain_reference_m", shear_displacement(s)));
+  LoadingLoop loop(run, numerics, "run", ctl.value("strain_reference_m", shear_displacement(s)));
   set_rates(s, BoundaryRates{}, true);
   for (uint64_t n = 0; n < steps; ++n) {
     loop.compute_forces();

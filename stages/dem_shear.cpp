@@ -7,7 +7,6 @@
 #include <cmath>
 #include <cstdio>
 
-#include "dem/pipeline/config.hpp"
 #include "dem/pipeline/loading_loop.hpp"
 
 using namespace dem;
@@ -18,17 +17,20 @@ namespace {
 void shear(StageRun& run) {
   System& s = run.system;
   apply_numerics(run);
+  const LoopSettings numerics = loop_settings(run.config);
+  const MonotonicSettings monotonic_section = monotonic_settings(run.config);
+  const CyclicSettings cyclic_section = cyclic_settings(run.config);
   const nlohmann::json ctl = run.extras.controller;
   const bool monotonic = run.arguments.contains("monotonic");
   double reference, target;
   std::string series_name;
   // The branches (--to-strain) continue the cyclic loading, so they shear as it does.
   const std::string section = monotonic ? "monotonic" : "cyclic";
-  const ShearRateControl rate = shear_rate_control(run.config, section);
+  const ShearRateControl rate = monotonic ? monotonic_section.rate : cyclic_section.rate;
   if (monotonic) {
     const std::string sign = run.arguments["monotonic"];
     reference = shear_displacement(s);  // strain counted from the start of the stage
-    target = (sign == "+" ? 1.0 : -1.0) * number_at(run.config, "monotonic.max_strain");
+    target = (sign == "+" ? 1.0 : -1.0) * monotonic_section.max_strain;
     series_name = std::string("monotonic_") + (sign == "+" ? "pos" : "neg");
   } else {
     reference = ctl.value("strain_reference_m", shear_displacement(s));
@@ -42,7 +44,7 @@ void shear(StageRun& run) {
     }
     series_name = "shear_to_" + std::to_string(target);
   }
-  LoadingLoop loop(run, series_name, reference);
+  LoadingLoop loop(run, numerics, series_name, reference);
   // The inertial mode's target is checked against the limit with the configuration.
   if (!rate.inertial) loop.check_quasi_static(rate.max_rate_per_s, section + ".strain_rate");
   const double start = loop.strain();

@@ -126,14 +126,14 @@ void add_wall(System& s, uint64_t& next_id, double width, double z, double radiu
 // moment later: hold p_cap with the consolidation servo (its gain, tolerance, equilibrium
 // criterion and hold) until the packing carries it in equilibrium, then e is the
 // generation's result.
-void hold_generation_pressure(StageRun& run, LoadingLoop& loop, double p_cap, double max_rate) {
+void hold_generation_pressure(StageRun& run, LoadingLoop& loop, const ServoSettings& servo,
+                              double p_cap, double max_rate) {
   System& s = run.system;
-  const nlohmann::json& c = run.config;
-  const double gain = number_at(c, "consolidation.gain");
-  const double tolerance = number_at(c, "consolidation.tolerance");
-  const double unbalanced_limit = number_at(c, "consolidation.unbalanced_ratio");
-  const uint64_t hold_steps = static_cast<uint64_t>(integer_at(c, "consolidation.hold_steps"));
-  const uint64_t max_steps = static_cast<uint64_t>(integer_at(c, "consolidation.max_steps"));
+  const double gain = servo.gain;
+  const double tolerance = servo.tolerance;
+  const double unbalanced_limit = servo.unbalanced_ratio;
+  const uint64_t hold_steps = servo.hold_steps;
+  const uint64_t max_steps = servo.max_steps;
   const uint64_t control_interval = 10;
   const double control_time = control_interval * s.numerics.dt;
   const uint64_t first = loop.steps();
@@ -185,6 +185,11 @@ void generate(StageRun& run) {
   const double p_cap = number_at(c, "specimen.generation_pressure");
   const bool to_pressure = string_at(c, "specimen.generation_target") == "pressure";
   const double e_friction_onset = number_at(c, "specimen.friction_onset_void_ratio");
+  const double frictionless_rate_factor = number_at(c, "specimen.frictionless_rate_factor");
+  const uint64_t relax_steps = static_cast<uint64_t>(integer_at(c, "specimen.relax_steps"));
+  // The generation's pressure hold uses the consolidation's servo.
+  const ServoSettings hold = servo_settings(c, "consolidation");
+  const LoopSettings numerics = loop_settings(c);
   SplitMix64 rng{static_cast<uint64_t>(integer_at(c, "numerics.seed"))};
 
   const std::vector<size_t> counts = class_counts(n, d, f);
@@ -247,11 +252,11 @@ void generate(StageRun& run) {
   bool frictionless = e_friction_onset > 0.0;
   if (frictionless) s.material.mu = s.material.mu_r = 0.0;
 
-  LoadingLoop loop(run, "specimen", 0.0);
+  LoadingLoop loop(run, numerics, "specimen", 0.0);
   // Compress homogeneously at the quasi-static rate for the generation pressure.
   const double rate = loop.quasi_static_rate(p_cap);
   const double grain_volume = s.grain_volume();
-  const double frictionless_rate = rate * number_at(c, "specimen.frictionless_rate_factor");
+  const double frictionless_rate = rate * frictionless_rate_factor;
   set_rates(s, BoundaryRates{Vec3::Constant(-(frictionless ? frictionless_rate : rate)), 0.0},
             true);
   const double e_start = s.volume() / grain_volume - 1;
@@ -304,11 +309,10 @@ void generate(StageRun& run) {
     }
     loop.advance();
   }
-  if (to_pressure) hold_generation_pressure(run, loop, p_cap, rate);
+  if (to_pressure) hold_generation_pressure(run, loop, hold, p_cap, rate);
   // Relax at constant volume so that the collisions of the compression die out (the servo of
   // the pressure mode already ended in equilibrium).
-  const uint64_t relax =
-      to_pressure ? 0 : static_cast<uint64_t>(integer_at(c, "specimen.relax_steps"));
+  const uint64_t relax = to_pressure ? 0 : relax_steps;
   for (uint64_t k = 0; k < relax; ++k) {
     loop.compute_forces();
     if (k + 1 == relax) loop.sample();
@@ -341,7 +345,7 @@ void import_csv(StageRun& run) {
       number_at(run.config, "numerics.skin_fraction") * mean_grain_diameter(s.particles);
   s.numerics.dt = number_at(run.config, "numerics.dt_factor") * critical_time_step(s);
   s.initialize();
-  LoadingLoop loop(run, "import", 0.0);
+  LoadingLoop loop(run, loop_settings(run.config), "import", 0.0);
   loop.compute_forces();
   loop.sample();
   loop.finish();

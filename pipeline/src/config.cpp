@@ -351,7 +351,7 @@ void add_consolidation_section(Schema& s, const std::string& section, const std:
 }
 
 // The shear-rate control of a constant-volume shear section (monotonic, cyclic), read by
-// shear_rate_control() in loading_loop.cpp.
+// shear_rate_control() in stage_settings.cpp.
 void add_rate_control_keys(Schema& s, const std::string& section) {
   s.add(section + ".rate_mode", ValueType::string,
         "how the shear rate is set (text): 'fixed' at strain_rate; 'inertial' every "

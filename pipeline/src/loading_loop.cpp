@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <stdexcept>
 
-#include "dem/pipeline/config.hpp"
 #include "dem/pipeline/termination.hpp"
 
 namespace dem::pipeline {
@@ -15,17 +14,15 @@ StressState stress_state(const dem::System& s) {
   return {sigma, sigma.trace() / 3.0, -sigma(0, 2)};
 }
 
-LoadingLoop::LoadingLoop(StageRun& run, std::string series_name, double strain_reference)
+LoadingLoop::LoadingLoop(StageRun& run, const LoopSettings& settings, std::string series_name,
+                         double strain_reference)
     : run_(run),
       recorder_(std::move(series_name)),
       progress_(run.stage),
-      sample_interval_(static_cast<uint64_t>(integer_at(run.config, "numerics.sample_interval"))),
+      settings_(settings),
       strain_reference_(strain_reference),
       mean_diameter_(dem::mean_grain_diameter(run.system.particles)),
-      density_(run.system.material.density * run.system.numerics.mass_scale),
-      max_inertial_(number_at(run.config, "numerics.max_inertial_number")),
-      limits_(guard_limits(run.config)),
-      guard_interval_(static_cast<uint64_t>(integer_at(run.config, "numerics.guard_interval"))) {}
+      density_(run.system.material.density * run.system.numerics.mass_scale) {}
 
 double LoadingLoop::strain() const {
   return dem::shear_strain(run_.system, strain_reference_);
@@ -36,7 +33,7 @@ double LoadingLoop::inertial_number(double p) const {
 }
 
 double LoadingLoop::quasi_static_rate(double p) const {
-  return max_inertial_ / (mean_diameter_ * std::sqrt(density_ / std::max(p, 1e3)));
+  return settings_.max_inertial_number / (mean_diameter_ * std::sqrt(density_ / std::max(p, 1e3)));
 }
 
 void LoadingLoop::check_quasi_static(double rate, const std::string& rate_key) const {
@@ -49,12 +46,13 @@ void LoadingLoop::check_quasi_static(double rate, const std::string& rate_key) c
     p = stress_state(probe).p;
   }
   const double inertial = dem::inertial_number(rate, mean_diameter_, density_, p);
-  if (inertial > max_inertial_) {
+  if (inertial > settings_.max_inertial_number) {
     char buf[320];
     std::snprintf(buf, sizeof buf,
                   "%s = %g 1/s gives an inertial number %.3g at p'0 = %.4g Pa, above "
                   "numerics.max_inertial_number = %.3g (quasi-static needs a rate <= %.3g 1/s)",
-                  rate_key.c_str(), rate, inertial, p, max_inertial_, quasi_static_rate(p));
+                  rate_key.c_str(), rate, inertial, p, settings_.max_inertial_number,
+                  quasi_static_rate(p));
     throw std::invalid_argument(buf);
   }
 }
@@ -77,7 +75,8 @@ const dem::Measurements& LoadingLoop::sample() {
 
 void LoadingLoop::check_stability() {
   if (!baseline_) baseline_ = dem::energy_baseline(run_.system);
-  if (auto trip = dem::check_stability(run_.system, limits_, *baseline_)) fail(std::move(*trip));
+  if (auto trip = dem::check_stability(run_.system, settings_.limits, *baseline_))
+    fail(std::move(*trip));
 }
 
 void LoadingLoop::fail(dem::GuardTrip trip) {
@@ -90,10 +89,10 @@ void LoadingLoop::compute_forces() {
   sampled_this_step_ = false;
   // Before sampling, so that no sample is taken of a state that has blown up.
   if (!baseline_) baseline_ = dem::energy_baseline(run_.system);
-  if (steps_ % guard_interval_ == 0) check_stability();
+  if (steps_ % settings_.guard_interval == 0) check_stability();
   if (since_sample_ == 0 && steps_ == 0) {
     sample();
-  } else if (since_sample_ >= sample_interval_) {
+  } else if (since_sample_ >= settings_.sample_interval) {
     sample();
   }
 }
@@ -126,22 +125,13 @@ void LoadingLoop::report_energy_closure() {
   const double closure = series.rows.back()[at - columns.begin()];
   // A stage may record several series: keep the worst.
   run_.energy_closure = std::max(std::abs(closure), run_.energy_closure.value_or(0.0));
-  const double limit = number_at(run_.config, "numerics.energy_closure_warning");
+  const double limit = settings_.energy_closure_warning;
   if (std::abs(closure) > limit)
     std::fprintf(stderr,
                  "[%s] warning: energy balance closes to %.3g of the boundary work (above "
                  "numerics.energy_closure_warning = %.3g): the integration is not accurate at "
                  "these numerics\n",
                  run_.stage.c_str(), closure, limit);
-}
-
-ShearRateControl shear_rate_control(const nlohmann::json& config, const std::string& section) {
-  ShearRateControl c;
-  c.inertial = string_at(config, section + ".rate_mode") == "inertial";
-  c.max_rate_per_s = number_at(config, section + ".strain_rate");
-  c.target_inertial = number_at(config, section + ".target_inertial_number");
-  c.floor_pressure_pa = number_at(config, section + ".rate_floor_pressure");
-  return c;
 }
 
 double LoadingLoop::controlled_shear_rate(const ShearRateControl& control, double p) const {

@@ -1,5 +1,7 @@
 #include "dem/pipeline/stage.hpp"
 
+#include "dem/pipeline/stage_settings.hpp"
+
 #include <unistd.h>
 
 #include <chrono>
@@ -16,6 +18,7 @@
 #include "dem/pipeline/build_info.hpp"
 #include "dem/pipeline/clock.hpp"
 #include "dem/pipeline/config.hpp"
+#include "dem/pipeline/stage_settings.hpp"
 #include "dem/pipeline/state_hash.hpp"
 #include "dem/pipeline/termination.hpp"
 #include "dem/pipeline/xdmf.hpp"
@@ -63,10 +66,7 @@ void apply_numerics(StageRun& run) {
 }
 
 dem::GuardLimits guard_limits(const nlohmann::json& config) {
-  dem::GuardLimits limits;
-  limits.max_overlap_fraction = number_at(config, "numerics.max_overlap_fraction");
-  limits.max_energy_creation = number_at(config, "numerics.max_energy_creation");
-  return limits;
+  return loop_settings(config).limits;
 }
 
 std::string diagnostic_path(const std::string& out_path) {

@@ -66,7 +66,7 @@ TEST(AdaptiveRate, FollowsTheInertialNumberFromPressureWithFloorAndCap) {
   EXPECT_EQ(control.max_rate_per_s, kCapPerS);
   EXPECT_EQ(control.target_inertial, kTarget);
   EXPECT_EQ(control.floor_pressure_pa, kFloorPa);
-  LoadingLoop loop(run, "t", shear_displacement(run.system));
+  LoadingLoop loop(run, loop_settings(run.config), "t", shear_displacement(run.system));
   const double d = mean_grain_diameter(run.system.particles);
   const double rho = run.system.material.density * run.system.numerics.mass_scale;
   const auto formula = [&](double p) { return kTarget / (d * std::sqrt(rho / p)); };
@@ -86,7 +86,7 @@ TEST(AdaptiveRate, FollowsTheInertialNumberFromPressureWithFloorAndCap) {
   StageRun fixed_run = walls_run("fixed");
   const ShearRateControl fixed = shear_rate_control(fixed_run.config, "monotonic");
   EXPECT_FALSE(fixed.inertial);
-  LoadingLoop fixed_loop(fixed_run, "t", 0.0);
+  LoadingLoop fixed_loop(fixed_run, loop_settings(fixed_run.config), "t", 0.0);
   EXPECT_EQ(fixed_loop.controlled_shear_rate(fixed, 1e5), kCapPerS);
   EXPECT_EQ(fixed_loop.controlled_shear_rate(fixed, 1.0), kCapPerS);
 }
@@ -96,7 +96,7 @@ TEST(AdaptiveRate, EachSampleSetsTheRateFromItsPressure) {
   StageRun run = walls_run("inertial");
   const ShearRateControl control = shear_rate_control(run.config, "monotonic");
   const double scene_rate = current_rates(run.system).shear;  // the scene's own wall motion
-  LoadingLoop loop(run, "t", shear_displacement(run.system));
+  LoadingLoop loop(run, loop_settings(run.config), "t", shear_displacement(run.system));
   shear_steps(loop, control, 6 * kSampleInterval + 1);
   loop.finish();
   const CheckpointExtras::Series& series = run.extras.series.back();
@@ -132,13 +132,13 @@ TEST(AdaptiveRate, CheckpointSplitAtASampleContinuesBitExactly) {
   const ShearRateControl control = shear_rate_control(whole.config, "monotonic");
   const double reference = shear_displacement(whole.system);
   {
-    LoadingLoop loop(whole, "whole", reference);
+    LoadingLoop loop(whole, loop_settings(whole.config), "whole", reference);
     shear_steps(loop, control, 2 * n);
   }
 
   StageRun first = walls_run("inertial");
   {
-    LoadingLoop loop(first, "first", reference);
+    LoadingLoop loop(first, loop_settings(first.config), "first", reference);
     shear_steps(loop, control, n);
   }
   const std::string path = dir.file("split.h5");
@@ -149,7 +149,7 @@ TEST(AdaptiveRate, CheckpointSplitAtASampleContinuesBitExactly) {
   second.config = first.config;
   second.system = std::move(loaded.system);
   {
-    LoadingLoop loop(second, "second", reference);
+    LoadingLoop loop(second, loop_settings(second.config), "second", reference);
     shear_steps(loop, control, n);
   }
   ASSERT_NE(current_rates(whole.system).shear, 0.0);

@@ -9,25 +9,16 @@
 #include "dem/pipeline/progress.hpp"
 #include "dem/pipeline/series_recorder.hpp"
 #include "dem/pipeline/stage.hpp"
+#include "dem/pipeline/stage_settings.hpp"
 
 namespace dem::pipeline {
 
-// How a shear stage drives its boundary shear rate: the `rate_mode`, `strain_rate`,
-// `target_inertial_number` and `rate_floor_pressure` keys of its section (monotonic or cyclic).
-struct ShearRateControl {
-  bool inertial = false;           // false: always max_rate_per_s ("fixed")
-  double max_rate_per_s = 0.0;     // the section's strain_rate (1/s); a cap in the inertial mode
-  double target_inertial = 0.0;    // inertial number kept by the inertial mode (dimensionless)
-  double floor_pressure_pa = 0.0;  // p' below which the inertial mode stops slowing down (Pa)
-};
-// Reads `<section>.strain_rate`, `.rate_mode`, `.target_inertial_number` and
-// `.rate_floor_pressure` from a resolved configuration.
-ShearRateControl shear_rate_control(const nlohmann::json& config, const std::string& section);
-
 class LoadingLoop {
  public:
+  // `settings` are the stage's numerics, read once at its start (loop_settings());
   // `strain_reference` is the boundary shear displacement (m) at which gamma_zx = 0.
-  LoadingLoop(StageRun& run, std::string series_name, double strain_reference);
+  LoadingLoop(StageRun& run, const LoopSettings& settings, std::string series_name,
+              double strain_reference);
 
   dem::System& system() { return run_.system; }
   // Forces at the current step; checks the stability every numerics.guard_interval steps
@@ -71,23 +62,20 @@ class LoadingLoop {
 
  private:
   // Puts the series' final energy closure in the stage summary; warns when it is above
-  // numerics.energy_closure_warning.
+  // the settings' energy_closure_warning.
   void report_energy_closure();
 
   StageRun& run_;
   SeriesRecorder recorder_;
   Progress progress_;
-  uint64_t sample_interval_;
+  const LoopSettings settings_;
   uint64_t since_sample_ = 0;
   double last_sample_strain_ = 0.0;
   uint64_t steps_ = 0;
   double strain_reference_;
   double mean_diameter_;
   double density_;  // scaled density used in the inertial number
-  double max_inertial_;
   bool sampled_this_step_ = false;
-  dem::GuardLimits limits_;
-  uint64_t guard_interval_;
   // Taken at the first force evaluation: a restored checkpoint has no forces yet, and the
   // strain and kinetic energy need them.
   std::optional<dem::EnergyBaseline> baseline_;

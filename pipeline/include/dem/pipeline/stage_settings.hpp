@@ -1,0 +1,70 @@
+#pragma once
+// The typed settings of the loading stages. A stage reads the sections it uses from the
+// resolved configuration into these once, at the start of its protocol; the loading loop and
+// the protocols then take these values and never go back to the JSON.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "dem/stability_guard.hpp"
+
+namespace dem::pipeline {
+
+// What every loading loop reads of `numerics`.
+struct LoopSettings {
+  uint64_t sample_interval = 1;         // steps between two series samples
+  uint64_t guard_interval = 1;          // steps between two stability checks
+  double max_inertial_number = 0.0;     // the quasi-static limit (dimensionless)
+  double energy_closure_warning = 0.0;  // |closure| (fraction of the boundary work) that warns
+  dem::GuardLimits limits;              // max_overlap_fraction, max_energy_creation
+};
+LoopSettings loop_settings(const nlohmann::json& config);
+
+// How a shear stage drives its boundary shear rate: the `rate_mode`, `strain_rate`,
+// `target_inertial_number` and `rate_floor_pressure` keys of its section (monotonic or cyclic).
+struct ShearRateControl {
+  bool inertial = false;           // false: always max_rate_per_s ("fixed")
+  double max_rate_per_s = 0.0;     // the section's strain_rate (1/s); a cap in the inertial mode
+  double target_inertial = 0.0;    // inertial number kept by the inertial mode (dimensionless)
+  double floor_pressure_pa = 0.0;  // p' below which the inertial mode stops slowing down (Pa)
+};
+ShearRateControl shear_rate_control(const nlohmann::json& config, const std::string& section);
+
+// The `cyclic` section (dem-cyclic, and the rate of the branches of dem-shear --to-strain).
+struct CyclicSettings {
+  bool strain_control = false;    // cyclic.control "strain" (else "stress")
+  double csr = 0.0;               // tau amplitude / p'0 of the stress mode
+  double max_strain = 0.0;        // |gamma| that ends a half-cycle of the stress mode
+  double strain_amplitude = 0.0;  // gamma_a of the strain mode
+  int64_t cycles = 0;             // full cycles to run
+  int64_t samples_per_cycle = 0;  // extra samples per cycle (0: only the sample interval)
+  bool stop_at_liquefaction = false;
+  ShearRateControl rate;
+};
+CyclicSettings cyclic_settings(const nlohmann::json& config);
+
+// The `monotonic` section (dem-shear --monotonic).
+struct MonotonicSettings {
+  double max_strain = 0.0;  // |gamma| at which the shear stops
+  ShearRateControl rate;
+};
+MonotonicSettings monotonic_settings(const nlohmann::json& config);
+
+// A stress-servo section: `consolidation` or `reconsolidation` (dem-consolidate; the
+// specimen's generation hold uses `consolidation`'s servo keys).
+struct ServoSettings {
+  double p_target_pa = 0.0;
+  double tolerance = 0.0;  // relative stress error that counts as settled
+  double max_strain_rate_per_s = 0.0;
+  double gain = 0.0;
+  double unbalanced_ratio = 0.0;  // equilibrium criterion
+  uint64_t hold_steps = 0;        // steps settled before the equilibrium check
+  uint64_t max_steps = 0;
+  bool zero_shear_stress = false;  // also shear the walls until tau_zx = 0
+  std::vector<double> record_pressures_pa;
+};
+ServoSettings servo_settings(const nlohmann::json& config, const std::string& section);
+
+}  // namespace dem::pipeline

@@ -1,0 +1,67 @@
+#include "dem/pipeline/stage_settings.hpp"
+
+#include "dem/pipeline/config.hpp"
+
+namespace dem::pipeline {
+
+namespace {
+
+uint64_t count_at(const nlohmann::json& config, const std::string& key) {
+  return static_cast<uint64_t>(integer_at(config, key));
+}
+
+}  // namespace
+
+LoopSettings loop_settings(const nlohmann::json& config) {
+  LoopSettings s;
+  s.sample_interval = count_at(config, "numerics.sample_interval");
+  s.guard_interval = count_at(config, "numerics.guard_interval");
+  s.max_inertial_number = number_at(config, "numerics.max_inertial_number");
+  s.energy_closure_warning = number_at(config, "numerics.energy_closure_warning");
+  s.limits.max_overlap_fraction = number_at(config, "numerics.max_overlap_fraction");
+  s.limits.max_energy_creation = number_at(config, "numerics.max_energy_creation");
+  return s;
+}
+
+ShearRateControl shear_rate_control(const nlohmann::json& config, const std::string& section) {
+  ShearRateControl c;
+  c.inertial = string_at(config, section + ".rate_mode") == "inertial";
+  c.max_rate_per_s = number_at(config, section + ".strain_rate");
+  c.target_inertial = number_at(config, section + ".target_inertial_number");
+  c.floor_pressure_pa = number_at(config, section + ".rate_floor_pressure");
+  return c;
+}
+
+CyclicSettings cyclic_settings(const nlohmann::json& config) {
+  CyclicSettings s;
+  s.strain_control = string_at(config, "cyclic.control") == "strain";
+  s.csr = number_at(config, "cyclic.csr");
+  s.max_strain = number_at(config, "cyclic.max_strain");
+  s.strain_amplitude = number_at(config, "cyclic.strain_amplitude");
+  s.cycles = integer_at(config, "cyclic.cycles");
+  s.samples_per_cycle = integer_at(config, "cyclic.samples_per_cycle");
+  s.stop_at_liquefaction = flag_at(config, "cyclic.stop_at_liquefaction");
+  s.rate = shear_rate_control(config, "cyclic");
+  return s;
+}
+
+MonotonicSettings monotonic_settings(const nlohmann::json& config) {
+  return {number_at(config, "monotonic.max_strain"), shear_rate_control(config, "monotonic")};
+}
+
+ServoSettings servo_settings(const nlohmann::json& config, const std::string& section) {
+  const auto key = [&](const char* k) { return section + "." + k; };
+  ServoSettings s;
+  s.p_target_pa = number_at(config, key("p_target"));
+  s.tolerance = number_at(config, key("tolerance"));
+  s.max_strain_rate_per_s = number_at(config, key("max_strain_rate"));
+  s.gain = number_at(config, key("gain"));
+  s.unbalanced_ratio = number_at(config, key("unbalanced_ratio"));
+  s.hold_steps = count_at(config, key("hold_steps"));
+  s.max_steps = count_at(config, key("max_steps"));
+  s.zero_shear_stress = flag_at(config, key("zero_shear_stress"));
+  s.record_pressures_pa = numbers_at(config, key("record_pressures"));
+  return s;
+}
+
+}  // namespace dem::pipeline

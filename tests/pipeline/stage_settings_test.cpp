@@ -1,0 +1,104 @@
+// The typed stage settings (stage_settings.hpp): each field is the resolved configuration's
+// key, the servo defaults differ between consolidation and reconsolidation as the schema says,
+// and a loading loop keeps the settings it was given when the configuration changes under it.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "dem/boundary_control.hpp"
+#include "dem/pipeline/config.hpp"
+#include "dem/pipeline/loading_loop.hpp"
+#include "dem/pipeline/stage_settings.hpp"
+#include "scenes.hpp"
+
+namespace dem::pipeline {
+namespace {
+
+using nlohmann::json;
+
+json settings_config() {
+  json c = json::parse(R"({"name": "unit", "material": {}, "specimen": {"n_grains": 48}})");
+  c["numerics"] = {{"sample_interval", 7},        {"guard_interval", 3},
+                   {"max_inertial_number", 2e-3}, {"energy_closure_warning", 0.05},
+                   {"max_overlap_fraction", 0.2}, {"max_energy_creation", 0.3}};
+  c["cyclic"] = {{"control", "strain"},
+                 {"csr", 0.2},
+                 {"max_strain", 0.08},
+                 {"strain_amplitude", 3e-4},
+                 {"cycles", 4},
+                 {"samples_per_cycle", 40},
+                 {"stop_at_liquefaction", true},
+                 {"strain_rate", 2.5},
+                 {"rate_mode", "inertial"},
+                 {"target_inertial_number", 1e-4},
+                 {"rate_floor_pressure", 500.0}};
+  c["monotonic"] = {{"strain_rate", 4.0}, {"max_strain", 0.03}};
+  c["reconsolidation"] = {{"p_target", 5e4}, {"hold_steps", 123}};
+  return resolve(c);
+}
+
+TEST(StageSettings, EachFieldIsItsResolvedKey) {
+  const json c = settings_config();
+  const LoopSettings loop = loop_settings(c);
+  EXPECT_EQ(loop.sample_interval, 7u);
+  EXPECT_EQ(loop.guard_interval, 3u);
+  EXPECT_EQ(loop.max_inertial_number, 2e-3);
+  EXPECT_EQ(loop.energy_closure_warning, 0.05);
+  EXPECT_EQ(loop.limits.max_overlap_fraction, 0.2);
+  EXPECT_EQ(loop.limits.max_energy_creation, 0.3);
+
+  const CyclicSettings cyclic = cyclic_settings(c);
+  EXPECT_TRUE(cyclic.strain_control);
+  EXPECT_EQ(cyclic.csr, 0.2);
+  EXPECT_EQ(cyclic.max_strain, 0.08);
+  EXPECT_EQ(cyclic.strain_amplitude, 3e-4);
+  EXPECT_EQ(cyclic.cycles, 4);
+  EXPECT_EQ(cyclic.samples_per_cycle, 40);
+  EXPECT_TRUE(cyclic.stop_at_liquefaction);
+  EXPECT_TRUE(cyclic.rate.inertial);
+  EXPECT_EQ(cyclic.rate.max_rate_per_s, 2.5);
+  EXPECT_EQ(cyclic.rate.target_inertial, 1e-4);
+  EXPECT_EQ(cyclic.rate.floor_pressure_pa, 500.0);
+
+  const MonotonicSettings monotonic = monotonic_settings(c);
+  EXPECT_EQ(monotonic.max_strain, 0.03);
+  EXPECT_FALSE(monotonic.rate.inertial);  // the schema's default rate_mode is "fixed"
+  EXPECT_EQ(monotonic.rate.max_rate_per_s, 4.0);
+}
+
+TEST(StageSettings, ServoSectionsKeepTheirOwnDefaults) {
+  const json c = settings_config();
+  const ServoSettings first = servo_settings(c, "consolidation");
+  const ServoSettings again = servo_settings(c, "reconsolidation");
+  // The reconsolidation takes a sheared specimen back to isotropic stress by default.
+  EXPECT_FALSE(first.zero_shear_stress);
+  EXPECT_TRUE(again.zero_shear_stress);
+  EXPECT_EQ(again.p_target_pa, 5e4);
+  EXPECT_EQ(again.hold_steps, 123u);
+  EXPECT_EQ(first.p_target_pa, number_at(c, "consolidation.p_target"));
+  EXPECT_EQ(first.max_steps, static_cast<uint64_t>(integer_at(c, "consolidation.max_steps")));
+  EXPECT_EQ(first.record_pressures_pa, numbers_at(c, "consolidation.record_pressures"));
+}
+
+TEST(StageSettings, ALoopSamplesAtTheIntervalItWasGivenWhateverTheConfigurationSaysLater) {
+  StageRun run;
+  run.stage = "stage_settings_test";
+  run.config = settings_config();
+  run.system = test::make_scene(test::Boundary::walls);
+  LoadingLoop loop(run, loop_settings(run.config), "t", shear_displacement(run.system));
+  // A protocol that went back to the configuration would see this.
+  run.config["numerics"]["sample_interval"] = 1;
+  for (int k = 0; k < 15; ++k) {
+    loop.compute_forces();
+    loop.advance();
+  }
+  loop.finish();
+  // Samples at steps 0, 7 and 14.
+  ASSERT_EQ(run.extras.series.size(), 1u);
+  EXPECT_EQ(run.extras.series[0].rows.size(), 3u);
+}
+
+}  // namespace
+}  // namespace dem::pipeline
