@@ -9,7 +9,8 @@ EXP ?= quick
 EXPERIMENTS ?= experiments
 RUNS ?= runs
 BIN := $(BUILD)/bin
-# Where the stages of the DAG targets (run-experiment, quick, paper, seeds, sweep, calibrate)
+# Where the stages of the DAG targets (run-experiment, quick, paper, sweep, calibrate and the
+# side studies: rate-check, rate-ladder, recovery-check, liquefaction-check, modulus-curve, seeds)
 # run: local, here; slurm, each as a Slurm job through pipeline/make/launch-stage and srun, with
 # SLURM_PARTITION, SLURM_ACCOUNT, SLURM_TIME and SRUN_ARGS when set (docs/cluster.md).
 LAUNCH ?= local
@@ -74,11 +75,12 @@ test-sanitize: deps ## the unit tests under AddressSanitizer + UndefinedBehavior
 	cmake --build $(BUILD)-sanitize -j $(JOBS) --target engine_tests pipeline_tests
 	ctest --test-dir $(BUILD)-sanitize --output-on-failure -j $(JOBS) -L "engine|pipeline" -E "ProvenanceTools|SpecimenGeneration"
 
-# The tiny DAG and a two-point sweep as Slurm jobs on a single-node cluster of this machine
+# The tiny DAG, a two-point sweep and the side studies rate-ladder and rate-check as Slurm jobs
+# on a single-node cluster of this machine
 # (scripts/slurm-local; installs the Debian packages slurm-wlm and munge when missing; needs
 # root), checked state hash by state hash against a local run; the cluster is down after.
 .PHONY: test-slurm
-test-slurm: build ## the tiny DAG and a sweep as Slurm jobs on a local cluster, against a local run
+test-slurm: build ## the tiny DAG, a sweep and two side studies as Slurm jobs on a local cluster, against a local run
 	bash tests/e2e/slurm_tiny_dag.sh $(CURDIR) $(BUILD) $(PYTHON)
 
 bench: build ## throughput benchmark on the shared packings (docs/performance.md)
