@@ -20,7 +20,7 @@ endif
 
 .PHONY: all help deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds timeline \
   rate-check rate-ladder liquefaction-check recovery-check clean format quick paper run-experiment docs-reference sweep \
-  calibrate modulus-curve modulus-curve-only
+  calibrate modulus-curve modulus-curve-only density-range
 
 all: quick ## the default: install missing packages, build, run the quick study with figures
 
@@ -207,6 +207,15 @@ sweep: build ## SWEEP=<file> [SWEEP_EXP=<name>]: the sweep's branches and summar
 # point, the table and figure in $(RUNS)/<EXP>-calibration/ (experiments/paper.calibration.md).
 calibrate: build ## scan the generation knobs of <EXP> (experiments/sweeps/<EXP>-calibration.json)
 	$(MAKE) --no-print-directory sweep SWEEP=$(EXPERIMENTS)/sweeps/$(EXP)-calibration.json
+
+# The material's density range (experiments/sweeps/density-range.json on EXP's grains and
+# walls): e_max, generated with Table 1's friction from the start, and e_min, frictionless, both
+# to the generation pressure and held in equilibrium, for three seeds; then the table and the
+# relative densities (runs/density-range-<EXP>/density-range.csv and .md).
+density-range: build ## EXP's e_max and e_min over three seeds, and D_r in this law's terms
+	$(MAKE) --no-print-directory sweep SWEEP=$(EXPERIMENTS)/sweeps/density-range.json SWEEP_EXP=$(EXP)
+	$(PYTHON) analysis/density_range.py $(EXPERIMENTS)/sweeps/density-range.json --experiment $(EXP) \
+	  --runs $(RUNS)
 
 # Modulus reduction and damping: strain-controlled cycles at each of the experiment's
 # modulus.strain_amplitudes, each a branch from $(RUNS)/<EXP>/consolidated.h5 (built first if

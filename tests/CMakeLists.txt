@@ -102,5 +102,6 @@ add_test(NAME analysis.study
 set_tests_properties(analysis.study PROPERTIES LABELS analysis)
 dem_analysis_script_test(recovery_check)
 dem_analysis_script_test(liquefaction_curve)
+dem_analysis_script_test(density_range)
 dem_analysis_script_test(stage_timeline)
 dem_analysis_script_test(publish_reproduction)

@@ -1,0 +1,31 @@
+"""analysis/density_range.py: the relative density and the table of the density range."""
+import os
+import sys
+import unittest
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..",
+                                "analysis"))
+import density_range  # noqa: E402
+
+
+class DensityRange(unittest.TestCase):
+    def test_relative_density_is_one_at_e_min_and_zero_at_e_max(self):
+        self.assertEqual(density_range.relative_density(0.6, 0.9, 0.6), 1.0)
+        self.assertEqual(density_range.relative_density(0.9, 0.9, 0.6), 0.0)
+        # Toyoura (Verdugo & Ishihara 1996) at the paper's e0: (0.977 - 0.743) / 0.38 = 61.6 %.
+        self.assertAlmostEqual(density_range.relative_density(0.743, 0.977, 0.597),
+                               0.234 / 0.38, places=12)
+
+    def test_the_table_gives_the_means_and_the_void_ratio_of_the_paper_s_d_r(self):
+        rows = [{"seed": 1, "e_max": 0.86, "e_min": 0.60}, {"seed": 2, "e_max": 0.88, "e_min": 0.62}]
+        text = density_range.markdown(rows, [0.743], "abc")
+        self.assertIn("| 1 | 0.8600 | 0.6000 |", text)
+        self.assertIn("e_max 0.8700, e_min 0.6100", text)
+        # D_r of 0.743 here: (0.87 - 0.743) / 0.26 = 48.8 %; Toyoura's 61.6 %.
+        self.assertIn("| 0.7430 | 49 % | 62 % |", text)
+        # The paper's D_r (61.6 %) in this range: 0.87 - 0.6158 x 0.26 = 0.710.
+        self.assertIn("e = 0.710", text)
+
+
+if __name__ == "__main__":
+    unittest.main()
