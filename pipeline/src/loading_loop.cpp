@@ -62,12 +62,11 @@ const dem::Measurements& LoadingLoop::sample() {
   SampleContext c;
   c.strain_zx = strain();
   c.shear_rate = rates.shear;
+  c.inertial_rate = std::max(std::abs(rates.shear), rates.normal.cwiseAbs().maxCoeff());
+  c.mean_diameter = mean_diameter_;
+  c.inertial_density = density_;
   last_sample_strain_ = c.strain_zx;
   const dem::Measurements& m = recorder_.record(run_.system, c);
-  // The inertial number needs p, known only after measuring: fill it in afterwards.
-  const double shear_like = std::max(std::abs(rates.shear), rates.normal.cwiseAbs().maxCoeff());
-  auto& row = recorder_.series().rows.back();
-  row[24] = dem::inertial_number(shear_like, mean_diameter_, density_, m.p);
   since_sample_ = 0;
   sampled_this_step_ = true;
   return m;

@@ -19,7 +19,10 @@ const std::vector<std::string>& series_columns();
 struct SampleContext {
   double strain_zx = 0.0;   // engineering shear strain of the stage's convention
   double shear_rate = 0.0;  // 1/s, current boundary shear rate
-  double inertial_number = 0.0;
+  // The inertial number column: I = rate d / sqrt(p / rho) at the sample's own p'.
+  double inertial_rate = 0.0;     // 1/s, the largest boundary rate (shear or normal)
+  double mean_diameter = 0.0;     // m
+  double inertial_density = 0.0;  // kg/m^3 (scaled density)
 };
 
 class SeriesRecorder {
