@@ -32,7 +32,7 @@ import sys
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "pipeline",
                                 "make"))
 from experiment_stamps import write_if_changed  # noqa: E402
-from study import modulus_points  # noqa: E402
+from study import SweepError, modulus_points, resolve_experiment  # noqa: E402
 
 CSV_COLUMNS = ["strain_amplitude", "cycle", "G_Pa", "G_over_Gmax", "damping_ratio",
                "pore_pressure_ratio", "tau_drift_Pa", "strain_rate_per_s", "period_s"]
@@ -46,11 +46,10 @@ class ModulusError(Exception):
 
 def resolve(config, bin_dir):
     """The experiment with every default filled in (dem-config --resolve)."""
-    tool = os.path.join(bin_dir, "dem-config")
-    done = subprocess.run([tool, "--resolve", config], capture_output=True, text=True)
-    if done.returncode != 0:
-        raise ModulusError(done.stderr.strip() or f"{tool} failed")
-    return json.loads(done.stdout)
+    try:
+        return resolve_experiment(config, bin_dir)
+    except SweepError as e:
+        raise ModulusError(str(e))
 
 
 def plan(resolved):

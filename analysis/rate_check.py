@@ -32,7 +32,10 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "pipeline",
+                                "make"))
 import report  # noqa: E402
+from study import SweepError, resolve_experiment  # noqa: E402
 import tables as tb  # noqa: E402
 
 
@@ -104,11 +107,10 @@ def curve_error(reference, other, points=500):
 
 def resolve(args):
     """The experiment with every default filled in (dem-config --resolve)."""
-    done = subprocess.run([os.path.join(args.bin, "dem-config"), "--resolve", args.config],
-                          capture_output=True, text=True)
-    if done.returncode != 0:
-        raise SystemExit(f"rate_check: {done.stderr.strip()}")
-    return json.loads(done.stdout)
+    try:
+        return resolve_experiment(args.config, args.bin)
+    except SweepError as e:
+        raise SystemExit(f"rate_check: {e}")
 
 
 def monotonic_check(args, out_dir):

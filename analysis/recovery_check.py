@@ -21,7 +21,10 @@ import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "pipeline",
+                                "make"))
 import tables as tb  # noqa: E402
+from study import SweepError, resolve_experiment  # noqa: E402
 
 FRACTIONS = (0.05, 0.5, 1.0)
 
@@ -84,9 +87,10 @@ def main():
                         help="strain to shear over after liquefaction (fraction)")
     args = parser.parse_args()
     folder = os.path.join(args.run, "recovery-check")
-    resolved = json.loads(subprocess.run(
-        [os.path.join(args.bin, "dem-config"), "--resolve", args.config], capture_output=True,
-        text=True, check=True).stdout)
+    try:
+        resolved = resolve_experiment(args.config, args.bin)
+    except SweepError as e:
+        sys.exit(f"recovery_check: error: {e}")
     rate = float(resolved["cyclic"]["strain_rate"])
     liquefied = require(os.path.join(folder, "liquefied.h5"))
     state = inspect(args.bin, liquefied)
