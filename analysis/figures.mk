@@ -18,6 +18,9 @@ FIG_RUN := $(RUNS)/$(EXP)
 FIG_TABLES := $(FIG_RUN)/tables
 FIG_OUT := $(FIG_RUN)/figures
 FIG_STATES := $(basename $(notdir $(wildcard $(FIG_RUN)/*.h5)))
+# The material's density range of the experiment (make density-range; a seed's run uses its
+# base experiment's), for the relative density in the report's summary.
+FIG_DENSITY_RANGE := $(RUNS)/density-range-$(firstword $(subst -seed, ,$(EXP)))/density-range.csv
 # The specimen is left out of the fabric: a loose packing may have no contacts to take one of.
 FIG_TABLE_FILES := $(foreach s,$(FIG_STATES),$(FIG_TABLES)/$(s).series.csv \
   $(FIG_TABLES)/$(s).inspect.json) \
@@ -34,7 +37,8 @@ figures-only: figure-tables
 	@mkdir -p $(FIG_OUT)
 	$(PYTHON) $(FIG_SCRIPTS)/figures.py --tables $(FIG_TABLES) --out $(FIG_OUT) --experiment $(EXP)
 	$(PYTHON) $(FIG_SCRIPTS)/report.py --tables $(FIG_TABLES) --figures $(FIG_OUT) \
-	  --out $(FIG_RUN)/report.md --experiment $(EXP)
+	  --out $(FIG_RUN)/report.md --experiment $(EXP) \
+	  $(if $(wildcard $(FIG_DENSITY_RANGE)),--density-range $(FIG_DENSITY_RANGE))
 
 # Tables of checkpoints that are gone would make the report count them as present.
 FIG_STALE := $(filter-out $(foreach s,$(FIG_STATES),$(FIG_TABLES)/$(s).%),\

@@ -9,6 +9,7 @@ what is missing is listed, and every number that needs it says so instead.
 """
 
 import argparse
+import csv
 import json
 import math
 import os
@@ -17,6 +18,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import density_range  # noqa: E402
 import tables as tb  # noqa: E402
 
 # Checkpoints of the full study (design.md), in DAG order; branch names come from the run.
@@ -325,12 +327,37 @@ def write_calibration(w, tables_folder, experiment, specimen):
         w("")
 
 
+def density_range_row(path, e0):
+    """The summary row of e0's relative density: in this law's terms (the mean e_max and e_min of
+    make density-range) beside the paper's e0 in Toyoura sand's."""
+    toyoura = density_range.relative_density(density_range.PAPER_E0, density_range.TOYOURA_E_MAX,
+                                             density_range.TOYOURA_E_MIN)
+    paper = (f"{100 * toyoura:.0f} % (e₀ {density_range.PAPER_E0} in Toyoura's e_max "
+             f"{density_range.TOYOURA_E_MAX}, e_min {density_range.TOYOURA_E_MIN}, "
+             "Verdugo & Ishihara 1996)")
+    label = "relative density D_r of e₀ in this law's e_max / e_min (make density-range)"
+    if not path or e0 is None:
+        return (label, "– (no density range measured)", paper)
+    with open(path, encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return (label, "– (empty density range)", paper)
+    e_max = sum(float(r["e_max"]) for r in rows) / len(rows)
+    e_min = sum(float(r["e_min"]) for r in rows) / len(rows)
+    dr = density_range.relative_density(e0, e_max, e_min)
+    return (label, f"{100 * dr:.0f} % (e_max {e_max:.3f}, e_min {e_min:.3f}, {len(rows)} seeds)",
+            paper)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--tables", required=True)
     parser.add_argument("--figures", required=True)
     parser.add_argument("--out", required=True)
     parser.add_argument("--experiment")
+    parser.add_argument("--density-range",
+                        help="density-range.csv of the experiment (make density-range): the "
+                        "relative density of e0 in this law's terms in the summary")
     args = parser.parse_args()
     if not os.path.isdir(args.tables):
         print(f"report.py: error: no table folder {args.tables}", file=sys.stderr)
@@ -413,6 +440,8 @@ def main():
     specimen = tables.inspect("specimen")
     summary_rows.append(("void ratio before consolidation",
                          num(specimen["void_ratio"], ".4f") if specimen else "–", "0.743"))
+    summary_rows.append(density_range_row(args.density_range,
+                                          specimen["void_ratio"] if specimen else None))
     consolidated = tables.lineage("consolidated")
     controller = (consolidated or {}).get("controller", {}) or {}
     recorded = controller.get("recorded_pressures") or \

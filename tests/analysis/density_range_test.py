@@ -1,11 +1,13 @@
 """analysis/density_range.py: the relative density and the table of the density range."""
 import os
 import sys
+import tempfile
 import unittest
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..",
                                 "analysis"))
 import density_range  # noqa: E402
+import report  # noqa: E402
 
 
 class DensityRange(unittest.TestCase):
@@ -25,6 +27,18 @@ class DensityRange(unittest.TestCase):
         self.assertIn("| 0.7430 | 49 % | 62 % |", text)
         # The paper's D_r (61.6 %) in this range: 0.87 - 0.6158 x 0.26 = 0.710.
         self.assertIn("e = 0.710", text)
+
+    def test_the_report_row_gives_e0_in_the_measured_range_beside_the_papers(self):
+        with tempfile.TemporaryDirectory() as scratch:
+            path = os.path.join(scratch, "density-range.csv")
+            with open(path, "w", encoding="utf-8") as f:
+                f.write("seed,e_max,e_min\n1,0.86,0.60\n2,0.88,0.62\n")
+            label, ours, paper = report.density_range_row(path, 0.74)
+        # (0.87 - 0.74) / 0.26 = 50 %; Toyoura at 0.743: 62 %.
+        self.assertEqual(ours, "50 % (e_max 0.870, e_min 0.610, 2 seeds)")
+        self.assertTrue(paper.startswith("62 %"))
+        self.assertIn("density-range", label)
+        self.assertTrue(report.density_range_row(None, 0.74)[1].startswith("–"))
 
 
 if __name__ == "__main__":
