@@ -207,6 +207,28 @@ def sign_changes(points):
 ENERGY_CLOSURE_WARNING = 0.02
 
 
+def dashpot_share(rows, mask):
+    """The dashpots' share of the stress over the samples of `mask`: sum |tau_viscous| / sum
+    |tau| and sum |p_viscous| / sum p' (sums, so that samples near tau = 0 weigh little);
+    None for a series without the viscous columns or an empty phase."""
+    if "tau_viscous" not in rows or "p_viscous" not in rows or not np.any(mask):
+        return None
+    tau = float(np.sum(np.abs(rows["tau"][mask])))
+    p = float(np.sum(np.abs(rows["p"][mask])))
+    return (float(np.sum(np.abs(rows["tau_viscous"][mask]))) / tau if tau > 0 else None,
+            float(np.sum(np.abs(rows["p_viscous"][mask]))) / p if p > 0 else None)
+
+
+def share_text(share):
+    if share is None:
+        return "– (no viscous columns in the series)"
+    def one(x):
+        if x is None:
+            return "–"
+        return f"{100 * x:.1f} %" if 100 * x >= 0.1 else f"{100 * x:.1g} %"
+    return " / ".join(one(x) for x in share)
+
+
 def stage_record(tables, state):
     """The stage that wrote `state`: kind, stage, steps, wall_s, energy_closure (from the last
     provenance event) and the largest inertial number of its own series segment."""
@@ -543,6 +565,13 @@ def main():
              ("no sample: τ does not return to half its amplitude" if liq["initial"] is not None
               else "no initial liquefaction")),
             "2.8–2.9 / ≈ 45 % / 75–80 %"))
+        n_rows = len(rows["tau"])
+        before = np.arange(n_rows) < (liq["initial"] if liq["initial"] is not None else n_rows)
+        for phase, mask in (("before initial liquefaction", before), ("in the zero-stress phase", zero),
+                            ("in the stress-recovery phase", rec)):
+            summary_rows.append((f"dashpots' share of \\|τ\\| / of p′ {phase}",
+                                 share_text(dashpot_share(rows, mask)),
+                                 "not given (PFC3D's rate not reported)"))
         summary_rows.append(("mechanical Z_m, zero-stress / recovery",
                              f"{span(Zm[zero], 1, '.2f')} / {span(Zm[rec], 1, '.2f')}",
                              "(paper's convention likely 2C/N)"))
@@ -562,6 +591,11 @@ def main():
             f"|M_r| ≥ (1 − 10⁻⁶) μ_r R̄ F_nˡ: P_s in the zero-stress phase {tol_zero}, P_r in "
             f"the recovery phase {tol_rec}. **Z** = 2C/N over all grains with C the active "
             "grain–grain contacts; Z_m = (2C − N₁)/(N − N₀ − N₁).")
+        cyclic_text.append(
+            "**The dashpots' share** of the stress in a phase is Σ|τ_v| / Σ|τ| and Σ|p_v| / Σp′ "
+            "over its samples, where τ_v and p_v are the part of the Love stress that the normal "
+            "and shear dashpot forces carry (series columns `tau_viscous`, `p_viscous`). A large "
+            "share says the stress there depends on the loading rate (the rate check beside it).")
     else:
         cyclic_text.append("The cyclic stage (`a.h5`) is missing: no cyclic numbers.")
 

@@ -3,6 +3,8 @@ import os
 import sys
 import unittest
 
+import numpy as np
+
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "analysis"))
 import report  # noqa: E402
 
@@ -81,6 +83,25 @@ class ShearAmplitude(unittest.TestCase):
         tau = [0.0, 25.0e3, -25.2e3, 24.9e3, -25.1e3] + [3.0e3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0] + [0.0]
         rows = {"strain_zx": np.array(gamma), "tau": np.array(tau)}
         self.assertAlmostEqual(tables.shear_amplitude(rows), 25.05e3, delta=1.0)
+
+
+class DashpotShare(unittest.TestCase):
+    def test_shares_are_ratios_of_sums_over_the_phase(self):
+        rows = {"tau": np.array([10.0, -20.0, 30.0, 1.0]), "p": np.array([100.0, 100.0, 50.0, 1.0]),
+                "tau_viscous": np.array([1.0, 3.0, -6.0, 1.0]),
+                "p_viscous": np.array([10.0, -5.0, 5.0, 1.0])}
+        mask = np.array([True, True, True, False])
+        tau_share, p_share = report.dashpot_share(rows, mask)
+        self.assertAlmostEqual(tau_share, 10.0 / 60.0, places=12)
+        self.assertAlmostEqual(p_share, 20.0 / 250.0, places=12)
+        self.assertEqual(report.share_text((tau_share, p_share)), "16.7 % / 8.0 %")
+
+    def test_no_share_without_the_columns_or_samples(self):
+        rows = {"tau": np.ones(3), "p": np.ones(3)}
+        self.assertIsNone(report.dashpot_share(rows, np.ones(3, dtype=bool)))
+        rows.update(tau_viscous=np.ones(3), p_viscous=np.ones(3))
+        self.assertIsNone(report.dashpot_share(rows, np.zeros(3, dtype=bool)))
+        self.assertTrue(report.share_text(None).startswith("–"))
 
 
 if __name__ == "__main__":
