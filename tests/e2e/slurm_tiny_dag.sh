@@ -178,14 +178,7 @@ grep -q '^| 0.2 |' "$work/sweep/tiny-csr/liquefaction_curve.md" || fail "no CSR 
 
 # --- Side studies through Slurm: rate-ladder and rate-check on the tiny DAGs above, each point
 # a Slurm job; the same state hashes and tables as locally (all but the wall-time column).
-ladder_table() {
-  "$python" - "$1" <<'EOF'
-import csv, sys
-for row in csv.DictReader(open(sys.argv[1])):
-    row.pop("stage_s")
-    print(sorted(row.items()))
-EOF
-}
+ladder_table() { "$python" "$src/tests/e2e/ladder_table.py" "$1"; }
 t0=$(now)
 for where in local slurm; do
   mk -o build rate-ladder rate-check EXP=tiny RUNS="$work/$where" LAUNCH=$where RATES="20 10" \

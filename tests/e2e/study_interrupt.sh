@@ -34,14 +34,7 @@ state_hash() {
 points="mono_10 mono_1 mono_10_replica"
 hashes_of() { for p in $points; do echo "$p $(state_hash "$1/tiny/rate-check/ladder/$p.h5")"; done; }
 # ladder.csv without its stage_s column (wall time differs from run to run).
-table_of() {
-  "$python" - "$1/tiny/rate-check/ladder/ladder.csv" <<'EOF'
-import csv, sys
-for row in csv.DictReader(open(sys.argv[1])):
-    row.pop("stage_s")
-    print(sorted(row.items()))
-EOF
-}
+table_of() { "$python" "$src/tests/e2e/ladder_table.py" "$1/tiny/rate-check/ladder/ladder.csv"; }
 ok_events() {  # the successful events of one point
   grep -c "\"output\":\"$1\".*\"status\":\"ok\"\|\"status\":\"ok\".*\"output\":\"$1\"" \
     "$2/events.jsonl" || true
