@@ -22,6 +22,7 @@ cleanup() {
 }
 trap cleanup EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$(dirname "$0")/stage_pid.sh"
 
 cd "$src"
 mkdir -p "$work/exp"
@@ -78,11 +79,7 @@ make_pid=$!
 # by its --out inside this run's folder.
 cyclic_pid=
 for _ in $(seq 1 600); do
-  for p in $(pgrep -x dem-cyclic || true); do
-    if tr '\0' ' ' <"/proc/$p/cmdline" 2>/dev/null | grep -q -- "--out $killed/tiny/a.h5"; then
-      cyclic_pid=$p
-    fi
-  done
+  cyclic_pid=$(stage_pid dem-cyclic "$killed/tiny/a.h5")
   [ -n "$cyclic_pid" ] && break
   kill -0 "$make_pid" 2>/dev/null || break
   sleep 0.1

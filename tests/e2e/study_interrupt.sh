@@ -18,6 +18,7 @@ cleanup() {
 }
 trap cleanup EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$(dirname "$0")/stage_pid.sh"
 
 cd "$src"
 # The test may run under make (make test): the parent's flags are not passed on.
@@ -58,11 +59,7 @@ group=$!
 slow_pid=
 for _ in $(seq 1 1200); do
   if [ -e "$folder/mono_10_replica.h5" ]; then
-    for p in $(pgrep -x dem-shear || true); do
-      if tr '\0' ' ' <"/proc/$p/cmdline" 2>/dev/null | grep -q -- "--out $folder/mono_1.h5"; then
-        slow_pid=$p
-      fi
-    done
+    slow_pid=$(stage_pid dem-shear "$folder/mono_1.h5")
   fi
   [ -n "$slow_pid" ] && break
   kill -0 "$group" 2>/dev/null || break
