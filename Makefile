@@ -20,7 +20,7 @@ endif
 
 .PHONY: all help deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds timeline \
   rate-check rate-ladder liquefaction-check recovery-check clean format quick paper run-experiment docs-reference sweep \
-  calibrate modulus-curve modulus-curve-only density-range
+  calibrate modulus-curve modulus-curve-only density-range bench-states
 
 all: quick ## the default: install missing packages, build, run the quick study with figures
 
@@ -207,6 +207,18 @@ sweep: build ## SWEEP=<file> [SWEEP_EXP=<name>]: the sweep's branches and summar
 # point, the table and figure in $(RUNS)/<EXP>-calibration/ (experiments/paper.calibration.md).
 calibrate: build ## scan the generation knobs of <EXP> (experiments/sweeps/<EXP>-calibration.json)
 	$(MAKE) --no-print-directory sweep SWEEP=$(EXPERIMENTS)/sweeps/$(EXP)-calibration.json
+
+# The engine's cost in the states the cyclic stage runs through (EXP's consolidated specimen,
+# at initial liquefaction, flowing at zero stress after it), one and two threads
+# (docs/performance.md, bench-states table; experiments/studies/bench-states.json).
+BENCH_TRAVEL ?= 0.01
+bench-states: build ## ns per particle-step before and after liquefaction, 1 and 2 threads (EXP)
+	$(call run_study,experiments/studies/bench-states.json,--var travel=$(BENCH_TRAVEL))
+	$(PYTHON) bench/states_suite.py --bin $(BUILD)/bin/dem-bench --experiment $(EXP) \
+	  --config $(EXPERIMENTS)/$(EXP).json --steps $(BENCH_STEPS) \
+	  --state consolidated=$(RUNS)/$(EXP)/consolidated.h5 \
+	  --state liquefied=$(RUNS)/$(EXP)/bench-states/liquefied.h5 \
+	  --state flowing=$(RUNS)/$(EXP)/bench-states/flowing.h5
 
 # The material's density range (experiments/sweeps/density-range.json on EXP's grains and
 # walls): e_max, generated with Table 1's friction from the start, and e_min, frictionless, both

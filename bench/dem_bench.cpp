@@ -1,7 +1,9 @@
 // dem-bench: throughput of the engine on the shared benchmark packings under the shared
 // protocol (shared/bench/README.md): constant-volume Lees-Edwards simple shear at 10 1/s,
-// Table 1 material, dt = 0.2 sqrt(m_min/k_n). Neighbour rebuilds and integration are timed;
-// loading the packing, counting contacts and a warm-up are not. The warm-up runs up to and
+// Table 1 material, dt = 0.2 sqrt(m_min/k_n). Or, with --checkpoint, a stage's own scene (its
+// walls, material, time step and skin) in a state a stage wrote, such as a liquefied one,
+// sheared at constant volume at --rate. Neighbour rebuilds and integration are timed;
+// loading the input, counting contacts and a warm-up are not. The warm-up runs up to and
 // including the first neighbour rebuild: that rebuild is the first to write the engine's
 // scratch memory, and on this VM the page faults of those fresh megabytes cost as much as
 // the rebuild itself, a one-off that the stages' 10^5-step runs never notice.
@@ -16,7 +18,9 @@
 #include <string>
 #include <vector>
 
+#include "dem/boundary_control.hpp"
 #include "dem/measure.hpp"
+#include "dem/pipeline/checkpoint.hpp"
 #include "dem/pipeline/packing_csv.hpp"
 #include "dem/pipeline/state_hash.hpp"
 
@@ -47,12 +51,21 @@ size_t active_contacts(const dem::System& s) {
   return n;
 }
 
-Run run_once(const dem::System& loaded, uint64_t steps, double rate) {
+// A shared packing starts the Lees-Edwards shear from rest; a checkpoint's scene is set to
+// shear at `rate` at constant volume from the state it holds, the change of the homogeneous
+// velocity field added to every grain.
+Run run_once(const dem::System& loaded, bool from_checkpoint, uint64_t steps, double rate) {
   dem::System s = loaded;
-  s.cell.lees_edwards = true;
-  s.cell.shear_rate = rate;
-  s.initialize();
-  s.add_affine_velocity(dem::Vec3::Zero(), rate);
+  if (from_checkpoint) {
+    dem::BoundaryRates rates;
+    rates.shear = rate;
+    dem::set_rates(s, rates, true);
+  } else {
+    s.cell.lees_edwards = true;
+    s.cell.shear_rate = rate;
+    s.initialize();
+    s.add_affine_velocity(dem::Vec3::Zero(), rate);
+  }
   uint64_t warm_up = 0;
   for (const uint64_t r0 = s.rebuild_count; s.rebuild_count == r0 && warm_up < steps; ++warm_up)
     s.run(1);
@@ -77,8 +90,10 @@ Run run_once(const dem::System& loaded, uint64_t steps, double rate) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"dem-bench: ns per particle-step and per contact-step on a shared packing"};
-  std::string packing;
+  CLI::App app{
+      "dem-bench: ns per particle-step and per contact-step on a shared packing or a stage's "
+      "checkpoint"};
+  std::string packing, checkpoint;
   uint64_t steps = 2000;
   int threads = 0, repeats = 3;
   bool json = false;
@@ -88,15 +103,24 @@ int main(int argc, char** argv) {
   std::string features = "full";
   std::string energy = "on";
   double dt_factor = 0.0;
-  app.add_option("--packing", packing, "packing CSV (shared/bench format)")->required();
+  auto* packing_option = app.add_option("--packing", packing, "packing CSV (shared/bench format)");
+  auto* checkpoint_option =
+      app.add_option("--checkpoint", checkpoint,
+                     "a stage's checkpoint (HDF5): its scene, time step and skin, sheared at "
+                     "constant volume at --rate");
+  packing_option->excludes(checkpoint_option);
+  checkpoint_option->excludes(packing_option);
   app.add_option("--steps", steps, "time steps per repeat")->check(CLI::PositiveNumber);
   app.add_option("--threads", threads, "OpenMP threads (0 = default)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--repeats", repeats, "repeats; the median is reported")
       ->check(CLI::PositiveNumber);
   app.add_option("--rate", rate, "engineering shear rate gamma_dot (1/s)");
-  app.add_option("--skin", skin_fraction, "Verlet skin as a fraction of the mean grain diameter")
-      ->check(CLI::NonNegativeNumber);
+  auto* skin_option =
+      app.add_option("--skin", skin_fraction,
+                     "Verlet skin as a fraction of the mean grain diameter (default 0.03; with "
+                     "--checkpoint, the checkpoint's)")
+          ->check(CLI::NonNegativeNumber);
   app.add_option("--features", features,
                  "contact law: full | no-rolling | no-dashpots | plain (neither)")
       ->check(CLI::IsMember({"full", "no-rolling", "no-dashpots", "plain"}));
@@ -104,10 +128,21 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"on", "off"}));
   app.add_option("--dt-factor", dt_factor,
                  "time step as a fraction of the critical estimate (default: the shared "
-                 "benchmark's dt = 0.2 sqrt(m_min/k_n))")
+                 "benchmark's dt = 0.2 sqrt(m_min/k_n); with --checkpoint, the checkpoint's)")
       ->check(CLI::NonNegativeNumber);
+  std::string pair_sweep = "auto";
+  app.add_option("--pair-sweep", pair_sweep,
+                 "how a block of pairs is gone through: auto (by its live share) | dense | "
+                 "sparse; the bits are the same")
+      ->check(CLI::IsMember({"auto", "dense", "sparse"}));
   app.add_flag("--json", json, "print one JSON object instead of text");
   CLI11_PARSE(app, argc, argv);
+  if (packing.empty() && checkpoint.empty()) {
+    std::cerr << "dem-bench: give --packing or --checkpoint\n";
+    return 2;
+  }
+  const bool from_checkpoint = !checkpoint.empty();
+  const std::string input = from_checkpoint ? checkpoint : packing;
 
   try {
 #ifdef _OPENMP
@@ -116,18 +151,35 @@ int main(int argc, char** argv) {
 #else
     threads = 1;
 #endif
-    dem::Material material;  // Table 1
-    if (features == "no-rolling" || features == "plain") material.mu_r = 0.0;
-    if (features == "no-dashpots" || features == "plain") material.beta_n = material.beta_s = 0.0;
-    dem::System loaded = dem::pipeline::read_packing_csv(packing, material);
+    auto strip = [&](dem::Material& material) {
+      if (features == "no-rolling" || features == "plain") material.mu_r = 0.0;
+      if (features == "no-dashpots" || features == "plain") material.beta_n = material.beta_s = 0.0;
+    };
+    dem::System loaded;
+    if (from_checkpoint) {
+      // The stage's law, time step and skin, unless asked otherwise.
+      loaded = dem::pipeline::read_checkpoint(checkpoint).system;
+      strip(loaded.material);
+      if (!skin_option->empty())
+        loaded.numerics.skin = skin_fraction * dem::mean_grain_diameter(loaded.particles);
+    } else {
+      dem::Material material;  // Table 1
+      strip(material);
+      loaded = dem::pipeline::read_packing_csv(packing, material);
+      loaded.numerics.skin = skin_fraction * dem::mean_grain_diameter(loaded.particles);
+    }
     double r_min = 1e300;
     for (double r : loaded.particles.radius) r_min = std::min(r_min, r);
-    const double m_min = dem::sphere_mass(r_min, material.density);
-    loaded.numerics.skin = skin_fraction * dem::mean_grain_diameter(loaded.particles);
+    const double m_min = dem::sphere_mass(r_min, loaded.material.density);
     loaded.numerics.track_energy = energy == "on";
+    loaded.pair_sweep = pair_sweep == "dense"    ? dem::System::PairSweep::dense
+                        : pair_sweep == "sparse" ? dem::System::PairSweep::sparse
+                                                 : dem::System::PairSweep::by_live_share;
     const double critical = dem::critical_time_step(loaded);
-    loaded.numerics.dt =
-        dt_factor > 0.0 ? dt_factor * critical : 0.2 * std::sqrt(m_min / material.kn);
+    if (dt_factor > 0.0)
+      loaded.numerics.dt = dt_factor * critical;
+    else if (!from_checkpoint)
+      loaded.numerics.dt = 0.2 * std::sqrt(m_min / loaded.material.kn);
     if (loaded.numerics.dt > critical)
       std::fprintf(stderr,
                    "dem-bench: note: dt = %.4g s is %.3f x the critical estimate %.4g s; the "
@@ -139,7 +191,7 @@ int main(int argc, char** argv) {
     std::string hash;
     uint64_t rebuilds = 0, warm_up_steps = 0;
     for (int r = 0; r < repeats; ++r) {
-      const Run run = run_once(loaded, steps, rate);
+      const Run run = run_once(loaded, from_checkpoint, steps, rate);
       const double ns = run.wall_s * 1e9 / static_cast<double>(steps);
       per_particle.push_back(ns / loaded.particles.size());
       per_contact.push_back(ns / run.mean_contacts);
@@ -156,9 +208,12 @@ int main(int argc, char** argv) {
     const auto [pp_min, pp_max] = std::minmax_element(per_particle.begin(), per_particle.end());
     const auto [pc_min, pc_max] = std::minmax_element(per_contact.begin(), per_contact.end());
     if (json) {
-      nlohmann::json out = {{"packing", packing},
+      nlohmann::json out = {{"packing", input},
+                            {"input_kind", from_checkpoint ? "checkpoint" : "packing"},
                             {"particles", loaded.particles.size()},
+                            {"grains", loaded.particles.grain_count()},
                             {"features", features},
+                            {"pair_sweep", pair_sweep},
                             {"ns_per_particle_step", median(per_particle)},
                             {"ns_per_particle_step_min", *pp_min},
                             {"ns_per_particle_step_max", *pp_max},
@@ -184,7 +239,7 @@ int main(int argc, char** argv) {
           "%s: %zu particles, %.0f contacts in %.0f listed pairs (mean), %llu steps x %d repeats, "
           "%d threads, "
           "features %s, energy ledger %s, %llu rebuilds, dt %.4g s (%.3f x critical)\n",
-          packing.c_str(), loaded.particles.size(), contacts, pairs,
+          input.c_str(), loaded.particles.size(), contacts, pairs,
           static_cast<unsigned long long>(steps), repeats, threads, features.c_str(),
           energy.c_str(), static_cast<unsigned long long>(rebuilds), loaded.numerics.dt,
           loaded.numerics.dt / critical);

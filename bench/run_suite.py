@@ -30,11 +30,15 @@ END = "<!-- bench-table:end -->"
 SKINS = (0.01, 0.02, 0.03, 0.04, 0.05, 0.08)  # fractions of the mean grain diameter
 
 
-def run_bench(binary, packing, steps, threads, repeats, features="full", energy="on", skin=None):
-    cmd = [binary, "--packing", packing, "--steps", str(steps), "--threads", str(threads),
+def run_bench(binary, packing, steps, threads, repeats, features="full", energy="on", skin=None,
+              input_flag="--packing", rate=None):
+    """One dem-bench run, its JSON; input_flag "--checkpoint" times a stage's checkpoint."""
+    cmd = [binary, input_flag, packing, "--steps", str(steps), "--threads", str(threads),
            "--repeats", str(repeats), "--features", features, "--energy", energy, "--json"]
     if skin is not None:
         cmd += ["--skin", str(skin)]
+    if rate is not None:
+        cmd += ["--rate", str(rate)]
     print("  " + " ".join(os.path.relpath(c) if os.path.exists(c) else c for c in cmd),
           file=sys.stderr, flush=True)
     out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
@@ -179,6 +183,22 @@ def cpu_name():
     return "unknown CPU"
 
 
+def replace_between(doc_path, begin, end, text):
+    """Replaces what lies between the markers begin and end in doc_path (atomically)."""
+    if not os.path.exists(doc_path):
+        print("bench: %s not found; table not written there" % doc_path, file=sys.stderr)
+        return False
+    doc = open(doc_path).read()
+    if begin not in doc or end not in doc:
+        print("bench: %s has no %s ... %s markers; table not written there" %
+              (doc_path, begin, end), file=sys.stderr)
+        return False
+    head, rest = doc.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    write_atomically(doc_path, head + begin + "\n" + text + "\n" + end + tail)
+    return True
+
+
 def write_atomically(path, text):
     folder = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-")
@@ -239,19 +259,9 @@ def main():
     write_atomically(args.out, json.dumps(results, indent=2) + "\n")
     text = table(results)
     print(text)
-    if os.path.exists(args.doc):
-        doc = open(args.doc).read()
-        if BEGIN in doc and END in doc:
-            head, rest = doc.split(BEGIN, 1)
-            _, tail = rest.split(END, 1)
-            write_atomically(args.doc, head + BEGIN + "\n" + text + "\n" + END + tail)
-            print("bench: table written to %s, figures to %s" % (args.doc, args.out),
-                  file=sys.stderr)
-        else:
-            print("bench: %s has no %s ... %s markers; table not written there" %
-                  (args.doc, BEGIN, END), file=sys.stderr)
-    else:
-        print("bench: %s not found; table not written there" % args.doc, file=sys.stderr)
+    if replace_between(args.doc, BEGIN, END, text):
+        print("bench: table written to %s, figures to %s" % (args.doc, args.out),
+              file=sys.stderr)
 
 
 if __name__ == "__main__":

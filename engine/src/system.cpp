@@ -704,6 +704,9 @@ struct RebuildBound {
 // How many batches ahead evaluate_pairs asks for a far end's particle data and for the pair
 // columns.
 constexpr uint32_t far_end_prefetch_batches = 2, column_prefetch_batches = 4;
+// Below this share of live pairs (touching, or with a history or a release to clear) a block
+// or chunk of pairs is evaluated sparse, in batches of its live pairs (docs/performance.md).
+constexpr double sparse_live_share = 0.25;
 
 // Heat and boundary work of a range of pairs, added pair by pair in pair order (J). One cache
 // line each: two threads adding into neighbouring sums of one line made N4000 run no faster
@@ -718,14 +721,22 @@ struct alignas(64) PairEnergySum {
   }
 };
 
-// Evaluates the pairs [begin, end) in batches of consecutive pairs, touching or not: a
-// touching pair gets the law, one found apart after touching its release impulse
-// (ContactLaw::release), any other separated one a cleared history and zero results (a batch
-// with neither a touching pair nor a history or release to clear is skipped whole). Inner
-// pairs add their forces and moments straight onto the particles, in pair order; crossing
-// pairs store each end's share for the per-particle pass.
+// Evaluates the pairs [begin, end): a touching pair gets the law, one found apart after
+// touching its release impulse (ContactLaw::release), any other separated one with a history
+// a cleared history and zero results; a pair that is none of these (not live) already holds
+// the zeros the law would give and is left alone. Two ways through the same lanes:
+//  - dense: batches of consecutive pairs, touching or not, loaded whole; a batch with no live
+//    pair is skipped (build_pairs puts the pairs apart at the rebuild at a block's end);
+//  - sparse: a first pass finds the live pairs, and batches of those are gathered. Once few
+//    listed pairs touch (a liquefied specimen: Z below 1 while the list holds every pair within
+//    the skin), most dense batches hold one or two live lanes among eight.
+// Each pair's arithmetic is the same either way and the sums are added in pair order, so the
+// choice, made from the range's live share at its last evaluation, never changes a bit. Inner
+// pairs add their forces and moments straight onto the particles; crossing pairs store each
+// end's share for the per-particle pass. Returns the number of live pairs.
 template <bool Track, bool Inner, class Law>
-void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEnergySum& total) {
+uint32_t System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEnergySum& total,
+                                bool sparse) {
   using namespace batch;
   Particles& p = particles;
   PairList& pl = pairs;
@@ -743,17 +754,209 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
   for (int l = 0; l < lanes; ++l) lane_offset[l] = l;
   // Summed here, in registers, and stored once: stores to the pair columns could alias it.
   PairEnergySum sum = total;
+  const PairConstantColumns& k = pl.constants;
+  typedef uint8_t vb __attribute__((vector_size(lanes)));
+  typedef int64_t vl __attribute__((vector_size(lanes * sizeof(int64_t))));
+
+  // The lanes of a batch: `pair` holds the pair of each lane (the last one repeated past
+  // `count`); a full batch is `lanes` consecutive pairs from pair[0], loaded whole.
+  struct Head {
+    vi i, j;
+    V3 x1, x2, image_velocity;
+    vm shifted, touch, active, live;
+    vd r1, r2;
+  };
+  auto head = [&](vi pair, bool full) __attribute__((always_inline)) {
+    Head h;
+    const uint32_t g = static_cast<uint32_t>(pair[0]);
+    h.i = full ? load_index(pl.p1.data() + g) : gather(pl.p1.data(), pair);
+    h.j = full ? load_index(pl.p2.data() + g) : gather(pl.p2.data(), pair);
+    h.x1 = gather3(x, h.i);
+    h.x2 = gather3(x, h.j);
+    const vi kxi = load_column(pl.image.x.data(), g, pair, full),
+             kyi = load_column(pl.image.y.data(), g, pair, full),
+             kzi = load_column(pl.image.z.data(), g, pair, full);
+    h.shifted = ((vl) __builtin_convertvector(kxi | kyi | kzi, vl)) != 0;
+    const vd kx = __builtin_convertvector(kxi, vd), ky = __builtin_convertvector(kyi, vd),
+             kz = __builtin_convertvector(kzi, vd);
+    const V3 shift = {le ? fma(kx, splat(L.x()), kz * cell.shear_offset) : kx * L.x(), ky * L.y(),
+                      kz * L.z()};
+    h.image_velocity = {le ? fma(kx, splat(rate.x() * L.x()), kz * (cell.shear_rate * L.z()))
+                           : kx * (rate.x() * L.x()),
+                        ky * (rate.y() * L.y()), kz * (rate.z() * L.z())};
+    h.x2 = select(h.shifted, h.x2 + shift, h.x2);
+    h.r1 = load_column(k.radius1.data(), g, pair, full);
+    h.r2 = load_column(k.radius2.data(), g, pair, full);
+    const V3 d = h.x2 - h.x1;
+    const vd reach = h.r1 + h.r2;
+    h.touch = dot(d, d) < reach * reach;
+    vb flags;
+    if (full)
+      std::memcpy(&flags, pl.flags.data() + g, lanes);
+    else
+      for (int l = 0; l < lanes; ++l) flags[l] = pl.flags[pair[l]];
+    h.active = -__builtin_convertvector(flags & uint8_t{pair_active}, vm);
+    const vm was_released = -__builtin_convertvector((flags & uint8_t{pair_released}) >> 3, vm);
+    h.live = h.touch | h.active | was_released;
+    return h;
+  };
+  // Lanes [0, count) of a column, at the pairs of `pair`.
+  auto put_column = [&](double* column, vi pair, vd value, int count, bool full)
+      __attribute__((always_inline)) {
+    if (full)
+      store(column + pair[0], value);
+    else
+      for (int l = 0; l < count; ++l) column[pair[l]] = value[l];
+  };
+
+  auto evaluate_batch = [&](const Head& h, vi pair, int count, bool full)
+      __attribute__((always_inline)) {
+    const uint32_t g = static_cast<uint32_t>(pair[0]);
+    Input in;
+    in.x1 = h.x1;
+    in.x2 = h.x2;
+    in.r1 = h.r1;
+    in.r2 = h.r2;
+    in.active = h.active;
+    in.v1 = gather3(v, h.i);
+    in.w1 = gather3(w, h.i);
+    in.v2 = gather3(v, h.j);
+    in.w2 = gather3(w, h.j);
+    in.v2 = select(h.shifted, in.v2 + h.image_velocity, in.v2);
+    in.sqrt_mass = load_column(k.sqrt_effective_mass.data(), g, pair, full);
+    in.rbar = load_column(k.effective_radius.data(), g, pair, full);
+    auto history = [&](const Vec3Columns& c) __attribute__((always_inline))->V3 {
+      return {load_column(c.x.data(), g, pair, full), load_column(c.y.data(), g, pair, full),
+              load_column(c.z.data(), g, pair, full)};
+    };
+    in.shear_force = history(pl.shear_force);
+    in.rolling_moment = history(pl.rolling_moment);
+    in.old_normal = history(pl.normal);
+    if constexpr (Law::has_dashpots)
+      in.own_momentum = load_column(pl.own_momentum.data(), g, pair, full);
+    in.touch = h.touch;
+    Output out;
+    evaluate<Law::has_rolling, Law::has_dashpots, Track>(coeff, dt, in, out);
+
+    // A released pair acts once more, along n, and keeps no history.
+    const vm touch = h.touch;
+    const vm acts = touch | out.released;
+    auto kept = [&](const V3& a) __attribute__((always_inline)) {
+      return select(acts, a, zero3());
+    };
+    auto put = [&](Vec3Columns & column, const V3& a) __attribute__((always_inline)) {
+      put_column(column.x.data(), pair, a.x, count, full);
+      put_column(column.y.data(), pair, a.y, count, full);
+      put_column(column.z.data(), pair, a.z, count, full);
+    };
+    const V3 force = kept(out.force), moment1 = kept(out.moment1), moment2 = kept(out.moment2);
+    put(pl.shear_force, kept(out.shear_force));
+    put(pl.rolling_moment, kept(out.rolling_moment));
+    put(pl.normal, kept(out.normal));
+    if constexpr (Law::has_dashpots)
+      put_column(pl.own_momentum.data(), pair, out.own_momentum, count, full);
+    put(pl.force, force);
+    put_column(pl.normal_spring.data(), pair, select(touch, out.normal_spring, vd{}), count, full);
+    if constexpr (!Inner) {
+      // Subtracting F and adding -F give the same bits, so particle 1's share is -F.
+      alignas(64) double lane[9][lanes];
+      const vd* parts[] = {&force.x,   &force.y,   &force.z,   &moment1.x, &moment1.y,
+                           &moment1.z, &moment2.x, &moment2.y, &moment2.z};
+      for (int q = 0; q < 9; ++q) store(lane[q], *parts[q]);
+      for (int l = 0; l < count; ++l) {
+        PairList::Share* s = &pl.share[2 * (static_cast<uint32_t>(pair[l]) - first_crossing)];
+        s[0].force = Vec3(-lane[0][l], -lane[1][l], -lane[2][l]);
+        s[0].torque = Vec3(lane[3][l], lane[4][l], lane[5][l]);
+        s[1].force = Vec3(lane[0][l], lane[1][l], lane[2][l]);
+        s[1].torque = Vec3(lane[6][l], lane[7][l], lane[8][l]);
+      }
+    }
+    const vm new_flags = (out.released & int64_t{pair_released}) |
+                         (touch & ((vm{} + int64_t{pair_active}) | (out.slip & int64_t{pair_slip}) |
+                                   (out.rolling_slip & int64_t{pair_rolling_slip})));
+    const vb flags = __builtin_convertvector(new_flags, vb);
+    if (full)
+      std::memcpy(pl.flags.data() + g, &flags, lanes);
+    else
+      for (int l = 0; l < count; ++l) pl.flags[pair[l]] = flags[l];
+
+    // Touching and released lanes only, in pair order: any other separated pair adds nothing,
+    // not even a zero.
+    uint32_t touching = 0;
+    for (int l = 0; l < count; ++l) touching |= static_cast<uint32_t>(acts[l] != 0) << l;
+    if constexpr (Inner) {
+      const LaneQuads f(force), m1(moment1), m2(moment2);
+      vq* force_sum = reinterpret_cast<vq*>(inner_force.data());
+      vq* torque_sum = reinterpret_cast<vq*>(inner_torque.data());
+      for (uint32_t bits = touching; bits; bits &= bits - 1) {
+        const int l = __builtin_ctz(bits);
+        const uint32_t a = static_cast<uint32_t>(h.i[l]), b = static_cast<uint32_t>(h.j[l]);
+        force_sum[a] -= f[l];
+        torque_sum[a] += m1[l];
+        force_sum[b] += f[l];
+        torque_sum[b] += m2[l];
+      }
+    }
+    if constexpr (Track) {
+      // The image moves with the cell: the power it feeds in is -F . v_image (F acts on 2).
+      const vd work = select(h.shifted, -dot(force, h.image_velocity) * dt, vd{});
+      for (uint32_t bits = touching; bits; bits &= bits - 1) {
+        const int l = __builtin_ctz(bits);
+        sum.slip += out.slip_heat[l];
+        sum.rolling += out.rolling_heat[l];
+        sum.damping += out.damping_heat[l];
+        sum.work += work[l];
+      }
+    }
+  };
+  auto consecutive = [&](uint32_t g, int count) __attribute__((always_inline)) {
+    if (count == lanes) return vi{} + static_cast<int32_t>(g) + lane_offset;
+    vi r;
+    for (int l = 0; l < lanes; ++l) r[l] = static_cast<int32_t>(g + std::min(l, count - 1));
+    return r;
+  };
+  auto live_bits = [&](const Head& h, int count) __attribute__((always_inline)) {
+    uint32_t bits = 0;
+    for (int l = 0; l < count; ++l) bits |= static_cast<uint32_t>(h.live[l] != 0) << l;
+    return bits;
+  };
+
+  uint32_t live_pairs = 0;
+  if (sparse) {
+    // The live pairs in pair order, then batches of them.
+    std::vector<uint32_t>& list = live_scratch[static_cast<size_t>(thread_number())].index;
+    list.clear();
+    for (uint32_t g = begin; g < end; g += lanes) {
+      const int count = static_cast<int>(std::min<uint32_t>(lanes, end - g));
+      const Head h = head(consecutive(g, count), count == lanes);
+      for (uint32_t bits = live_bits(h, count); bits; bits &= bits - 1)
+        list.push_back(g + static_cast<uint32_t>(__builtin_ctz(bits)));
+    }
+    live_pairs = static_cast<uint32_t>(list.size());
+    for (uint32_t q = 0; q < live_pairs; q += lanes) {
+      const int count = static_cast<int>(std::min<uint32_t>(lanes, live_pairs - q));
+      vi pair;
+      for (int l = 0; l < lanes; ++l)
+        pair[l] = static_cast<int32_t>(list[q + std::min(l, count - 1)]);
+      {
+        const uint32_t ahead = q + far_end_prefetch_batches * lanes;
+        for (uint32_t a = ahead; a < std::min(live_pairs, ahead + lanes); ++a) {
+          const uint32_t far = pl.p2[list[a]];
+          __builtin_prefetch(x + 3 * far);
+          __builtin_prefetch(v + 3 * far);
+          __builtin_prefetch(w + 3 * far);
+        }
+      }
+      evaluate_batch(head(pair, false), pair, count, false);
+    }
+    total = sum;
+    return live_pairs;
+  }
 
   for (uint32_t g = begin; g < end; g += lanes) {
     const int count = static_cast<int>(std::min<uint32_t>(lanes, end - g));
     const bool full = count == lanes;
-    const vi pair = full ? vi{} + static_cast<int32_t>(g) + lane_offset : [&] {
-      vi r;
-      for (int l = 0; l < lanes; ++l) r[l] = static_cast<int32_t>(g + std::min(l, count - 1));
-      return r;
-    }();
-    const vi i = full ? load_index(pl.p1.data() + g) : gather(pl.p1.data(), pair);
-    const vi j = full ? load_index(pl.p2.data() + g) : gather(pl.p2.data(), pair);
+    const vi pair = consecutive(g, count);
     // What the batches ahead need is asked for before the hardware prefetchers could: particle
     // 2 is a jump from particle 1 (a crossing pair's is in another block, often in another
     // core's cache), and the two dozen pair columns are more streams than they follow once
@@ -771,7 +974,6 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
     {
       const uint32_t ahead = g + column_prefetch_batches * lanes;
       if (ahead < end) {
-        const PairConstantColumns& k = pl.constants;
         for (const double* c : std::initializer_list<const double*>{
                  k.radius1.data(), k.radius2.data(), k.sqrt_effective_mass.data(),
                  k.effective_radius.data(), pl.shear_force.x.data(), pl.shear_force.y.data(),
@@ -790,130 +992,14 @@ void System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEn
         __builtin_prefetch(pl.flags.data() + ahead, 1);
       }
     }
-
-    Input in;
-    in.x1 = gather3(x, i);
-    in.x2 = gather3(x, j);
-    const vi kxi = load_column(pl.image.x.data(), g, pair, full),
-             kyi = load_column(pl.image.y.data(), g, pair, full),
-             kzi = load_column(pl.image.z.data(), g, pair, full);
-    typedef int64_t vl __attribute__((vector_size(lanes * sizeof(int64_t))));
-    const vm shifted = ((vl) __builtin_convertvector(kxi | kyi | kzi, vl)) != 0;
-    const vd kx = __builtin_convertvector(kxi, vd), ky = __builtin_convertvector(kyi, vd),
-             kz = __builtin_convertvector(kzi, vd);
-    const V3 shift = {le ? fma(kx, splat(L.x()), kz * cell.shear_offset) : kx * L.x(), ky * L.y(),
-                      kz * L.z()};
-    const V3 image_velocity = {le ? fma(kx, splat(rate.x() * L.x()), kz * (cell.shear_rate * L.z()))
-                                  : kx * (rate.x() * L.x()),
-                               ky * (rate.y() * L.y()), kz * (rate.z() * L.z())};
-    in.x2 = select(shifted, in.x2 + shift, in.x2);
-    const PairConstantColumns& k = pl.constants;
-    in.r1 = load_column(k.radius1.data(), g, pair, full);
-    in.r2 = load_column(k.radius2.data(), g, pair, full);
-    const V3 d = in.x2 - in.x1;
-    const vd reach = in.r1 + in.r2;
-    const vm touch = dot(d, d) < reach * reach;
-    typedef uint8_t vb __attribute__((vector_size(lanes)));
-    vb flags;
-    if (full)
-      std::memcpy(&flags, pl.flags.data() + g, lanes);
-    else
-      for (int l = 0; l < lanes; ++l) flags[l] = pl.flags[pair[l]];
-    in.active = -__builtin_convertvector(flags & uint8_t{pair_active}, vm);
-    const vm was_released = -__builtin_convertvector((flags & uint8_t{pair_released}) >> 3, vm);
-    // Separated now, without history and without a release impulse to clear: the stored
-    // results are the zeros the law would give, so the batch has nothing to do (build_pairs
-    // puts such pairs at a block's end).
-    if (none(touch | in.active | was_released)) continue;
-    in.v1 = gather3(v, i);
-    in.w1 = gather3(w, i);
-    in.v2 = gather3(v, j);
-    in.w2 = gather3(w, j);
-    in.v2 = select(shifted, in.v2 + image_velocity, in.v2);
-    in.sqrt_mass = load_column(k.sqrt_effective_mass.data(), g, pair, full);
-    in.rbar = load_column(k.effective_radius.data(), g, pair, full);
-    auto history = [&](const Vec3Columns& h) -> V3 {
-      return {load_column(h.x.data(), g, pair, full), load_column(h.y.data(), g, pair, full),
-              load_column(h.z.data(), g, pair, full)};
-    };
-    in.shear_force = history(pl.shear_force);
-    in.rolling_moment = history(pl.rolling_moment);
-    in.old_normal = history(pl.normal);
-    if constexpr (Law::has_dashpots)
-      in.own_momentum = load_column(pl.own_momentum.data(), g, pair, full);
-    in.touch = touch;
-    Output out;
-    evaluate<Law::has_rolling, Law::has_dashpots, Track>(coeff, dt, in, out);
-
-    // A released pair acts once more, along n, and keeps no history.
-    const vm acts = touch | out.released;
-    auto kept = [&](const V3& a) { return select(acts, a, zero3()); };
-    auto put = [&](Vec3Columns& column, uint32_t at, const V3& a) {
-      store_column(column.x.data(), at, a.x, count);
-      store_column(column.y.data(), at, a.y, count);
-      store_column(column.z.data(), at, a.z, count);
-    };
-    const V3 force = kept(out.force), moment1 = kept(out.moment1), moment2 = kept(out.moment2);
-    put(pl.shear_force, g, kept(out.shear_force));
-    put(pl.rolling_moment, g, kept(out.rolling_moment));
-    put(pl.normal, g, kept(out.normal));
-    if constexpr (Law::has_dashpots)
-      store_column(pl.own_momentum.data(), g, out.own_momentum, count);
-    put(pl.force, g, force);
-    store_column(pl.normal_spring.data(), g, select(touch, out.normal_spring, vd{}), count);
-    if constexpr (!Inner) {
-      // Subtracting F and adding -F give the same bits, so particle 1's share is -F.
-      alignas(64) double lane[9][lanes];
-      const vd* parts[] = {&force.x,   &force.y,   &force.z,   &moment1.x, &moment1.y,
-                           &moment1.z, &moment2.x, &moment2.y, &moment2.z};
-      for (int q = 0; q < 9; ++q) store(lane[q], *parts[q]);
-      for (int l = 0; l < count; ++l) {
-        PairList::Share* s = &pl.share[2 * (g + l - first_crossing)];
-        s[0].force = Vec3(-lane[0][l], -lane[1][l], -lane[2][l]);
-        s[0].torque = Vec3(lane[3][l], lane[4][l], lane[5][l]);
-        s[1].force = Vec3(lane[0][l], lane[1][l], lane[2][l]);
-        s[1].torque = Vec3(lane[6][l], lane[7][l], lane[8][l]);
-      }
-    }
-    const vm new_flags = (out.released & int64_t{pair_released}) |
-                         (touch & ((vm{} + int64_t{pair_active}) | (out.slip & int64_t{pair_slip}) |
-                                   (out.rolling_slip & int64_t{pair_rolling_slip})));
-    flags = __builtin_convertvector(new_flags, vb);
-    if (full)
-      std::memcpy(pl.flags.data() + g, &flags, lanes);
-    else
-      for (int l = 0; l < count; ++l) pl.flags[g + l] = flags[l];
-
-    // Touching and released lanes only, in pair order: any other separated pair adds nothing,
-    // not even a zero.
-    uint32_t touching = 0;
-    for (int l = 0; l < count; ++l) touching |= static_cast<uint32_t>(acts[l] != 0) << l;
-    if constexpr (Inner) {
-      const LaneQuads f(force), m1(moment1), m2(moment2);
-      vq* force_sum = reinterpret_cast<vq*>(inner_force.data());
-      vq* torque_sum = reinterpret_cast<vq*>(inner_torque.data());
-      for (uint32_t bits = touching; bits; bits &= bits - 1) {
-        const int l = __builtin_ctz(bits);
-        const uint32_t a = static_cast<uint32_t>(i[l]), b = static_cast<uint32_t>(j[l]);
-        force_sum[a] -= f[l];
-        torque_sum[a] += m1[l];
-        force_sum[b] += f[l];
-        torque_sum[b] += m2[l];
-      }
-    }
-    if constexpr (Track) {
-      // The image moves with the cell: the power it feeds in is -F . v_image (F acts on 2).
-      const vd work = select(shifted, -dot(force, image_velocity) * dt, vd{});
-      for (uint32_t bits = touching; bits; bits &= bits - 1) {
-        const int l = __builtin_ctz(bits);
-        sum.slip += out.slip_heat[l];
-        sum.rolling += out.rolling_heat[l];
-        sum.damping += out.damping_heat[l];
-        sum.work += work[l];
-      }
-    }
+    const Head h = head(pair, full);
+    const uint32_t bits = live_bits(h, count);
+    if (bits == 0) continue;
+    live_pairs += static_cast<uint32_t>(__builtin_popcount(bits));
+    evaluate_batch(h, pair, count, full);
   }
   total = sum;
+  return live_pairs;
 }
 
 template <bool Track, class Law>
@@ -929,6 +1015,19 @@ void System::compute_forces_with(const Law& law) {
   std::vector<PairEnergySum> item_energy(blocks + chunks);
   if (border_particles.size() < static_cast<size_t>(largest_team()))
     border_particles.resize(largest_team());
+  if (live_scratch.size() < static_cast<size_t>(largest_team()))
+    live_scratch.resize(largest_team());
+  // Each block's and chunk's live pairs at its last evaluation choose its way through the
+  // pairs this step; after a rebuild, which puts the pairs apart at the blocks' ends, dense.
+  if (live_list_version != list_version || item_live.size() != blocks + chunks) {
+    item_live.assign(blocks + chunks, UINT32_MAX);
+    live_list_version = list_version;
+  }
+  auto sparse = [&](uint32_t item, uint32_t pairs_in_item) {
+    if (pair_sweep != PairSweep::by_live_share) return pair_sweep == PairSweep::sparse;
+    return item_live[item] != UINT32_MAX &&
+           static_cast<double>(item_live[item]) < sparse_live_share * pairs_in_item;
+  };
   const bool parallel = run_parallel();
   const int planned_team = parallel ? largest_team() : 1;
   plan_thread_shares(planned_team);
@@ -943,15 +1042,17 @@ void System::compute_forces_with(const Law& law) {
       // Inner pairs: straight onto the particles of the block, in pair order.
       for (uint32_t i = pl.particle_begin[b]; i < pl.particle_begin[b + 1]; ++i)
         inner_force[i] = inner_torque[i] = PaddedSum{};
-      evaluate_pairs<Track, true>(law, pl.pair_begin[b], pl.pair_begin[b + 1], item_energy[b]);
+      const uint32_t pb = pl.pair_begin[b], pe = pl.pair_begin[b + 1];
+      item_live[b] = evaluate_pairs<Track, true>(law, pb, pe, item_energy[b], sparse(b, pe - pb));
     }
     // Pairs across blocks: results per pair, by the thread owning particle 1's block, which
     // holds that end's data in its cache (chunks dealt to whichever thread was free cost 2.3
     // times the processor time on two threads as on one) ...
     for (uint32_t c = share.chunk_begin; c < share.chunk_end; ++c) {
       const uint32_t begin = first + c * crossing_chunk;
-      evaluate_pairs<Track, false>(law, begin, std::min(m, begin + crossing_chunk),
-                                   item_energy[blocks + c]);
+      const uint32_t end = std::min(m, begin + crossing_chunk);
+      item_live[blocks + c] = evaluate_pairs<Track, false>(law, begin, end, item_energy[blocks + c],
+                                                           sparse(blocks + c, end - begin));
     }
     // ... then added per particle in pair order, by the thread that owns the particle: at
     // once where the thread evaluated all of the particle's pairs itself, after the barrier

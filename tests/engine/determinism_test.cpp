@@ -17,7 +17,8 @@ bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
 }
 
-System sheared_run(int threads, int steps, const std::vector<double>& speeds = {}) {
+System sheared_run(int threads, int steps, const std::vector<double>& speeds = {},
+                   System::PairSweep sweep = System::PairSweep::by_live_share) {
 #ifdef _OPENMP
   omp_set_num_threads(threads);
 #else
@@ -27,6 +28,7 @@ System sheared_run(int threads, int steps, const std::vector<double>& speeds = {
   // rebuilds.
   System s = test::sheared_bench_packing(200.0, 7.5e-8, 3e-6);
   s.fixed_thread_speeds = speeds;
+  s.pair_sweep = sweep;
   s.run(steps);
   return s;
 }
@@ -70,6 +72,22 @@ TEST(Determinism, UnevenThreadSharesGiveIdenticalBits) {
        {std::vector<double>{1.0, 0.6}, {0.6, 1.0}, {1.0, 0.05}, {0.05, 1.0}}) {
     SCOPED_TRACE(::testing::Message() << "speeds " << speeds[0] << ", " << speeds[1]);
     expect_same_state(one, sheared_run(2, 200, speeds));
+  }
+#ifdef _OPENMP
+  omp_set_num_threads(omp_get_num_procs());
+#endif
+}
+
+// The pairs gone through in batches of the live ones (as a liquefied specimen's are) give the
+// same bits as batches of consecutive pairs: contacts made and released, rebuilds, 1 and 2
+// threads.
+TEST(Determinism, SparseAndDenseSweepsOfThePairsGiveIdenticalBits) {
+  const System dense = sheared_run(1, 400, {}, System::PairSweep::dense);
+  EXPECT_GT(dense.rebuild_count, 1u);
+  for (int threads : {1, 2}) {
+    SCOPED_TRACE(::testing::Message() << threads << " threads");
+    expect_same_state(dense, sheared_run(threads, 400, {}, System::PairSweep::sparse));
+    expect_same_state(dense, sheared_run(threads, 400, {}, System::PairSweep::by_live_share));
   }
 #ifdef _OPENMP
   omp_set_num_threads(omp_get_num_procs());

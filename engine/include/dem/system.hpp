@@ -88,6 +88,11 @@ class System {
   // Relative speeds, one per thread, to share the work by in place of the measured ones: a
   // test's way to give the threads uneven shares (which never changes a bit). Empty: measured.
   std::vector<double> fixed_thread_speeds;
+  // How compute_forces goes through a block of pairs: dense (batches of consecutive pairs) or
+  // sparse (batches of the live ones), chosen per block by its share of live pairs, or forced
+  // either way by a test or a benchmark. The bits are the same every way.
+  enum class PairSweep { by_live_share, dense, sparse };
+  PairSweep pair_sweep = PairSweep::by_live_share;
 
  private:
   double largest_radius = 0.0;  // m, over all particles: derived, set with the list
@@ -104,6 +109,12 @@ class System {
     std::vector<uint32_t> index;
   };
   std::vector<ParticleList> border_particles;
+  // Per thread: the live pairs of the range it evaluates sparse (scratch).
+  std::vector<ParticleList> live_scratch;
+  // Live pairs of each block and chunk of crossing pairs at their last evaluation, for the
+  // list of list version live_list_version (UINT32_MAX: not evaluated since the rebuild).
+  std::vector<uint32_t> item_live;
+  uint64_t live_list_version = UINT64_MAX;
   // The last search's candidate pairs and the histories a rebuild carries over: kept so that
   // a rebuild reuses their memory (fresh megabytes cost page faults each time, which on some
   // hosts took longer than the search).
@@ -137,7 +148,8 @@ class System {
   template <bool Track, class Law>
   void compute_forces_with(const Law& law);
   template <bool Track, bool Inner, class Law>
-  void evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEnergySum& sum);
+  uint32_t evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEnergySum& sum,
+                          bool sparse);
 };
 
 // Critical time step estimate (s): per grain min(sqrt(m/k_tran), sqrt(I/k_rot)) with
