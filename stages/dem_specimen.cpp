@@ -300,9 +300,15 @@ void generate(StageRun& run) {
         throw std::runtime_error(
             "the packing reached e = " + std::to_string(e) +
             " without jamming at specimen.generation_pressure = " + std::to_string(p_cap) + " Pa");
+      // To a pressure, the void ratio the gas jams at is the result, so none is shown as the
+      // goal (specimen.void_ratio only scales the progress bar).
       char detail[128];
-      std::snprintf(detail, sizeof detail, "compressing: e=%.4f (%s %.4f)  p'=%.2f kPa", e,
-                    to_pressure ? "expected near" : "target", e_target, p / 1e3);
+      if (to_pressure)
+        std::snprintf(detail, sizeof detail, "compressing to p'=%.2f kPa: e=%.4f  p'=%.2f kPa",
+                      p_cap / 1e3, e, p / 1e3);
+      else
+        std::snprintf(detail, sizeof detail, "compressing: e=%.4f (target %.4f)  p'=%.2f kPa", e,
+                      e_target, p / 1e3);
       loop.progress().update(
           (to_pressure ? 0.6 : 0.8) * std::clamp((e_start - e) / (e_start - e_target), 0.0, 1.0),
           detail);
