@@ -733,7 +733,8 @@ struct alignas(64) PairEnergySum {
 // Each pair's arithmetic is the same either way and the sums are added in pair order, so the
 // choice, made from the range's live share at its last evaluation, never changes a bit. Inner
 // pairs add their forces and moments straight onto the particles; crossing pairs store each
-// end's share for the per-particle pass. Returns the number of live pairs.
+// end's share for the per-particle pass. Returns the number of live pairs (dense: of those that
+// act).
 template <bool Track, bool Inner, class Law>
 uint32_t System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEnergySum& total,
                                 bool sparse) {
@@ -809,8 +810,10 @@ uint32_t System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, Pa
       for (int l = 0; l < count; ++l) column[pair[l]] = value[l];
   };
 
+  // Returns how many of its lanes act (touching or released).
   auto evaluate_batch = [&](const Head& h, vi pair, int count, bool full)
-      __attribute__((always_inline)) {
+                            __attribute__((always_inline))
+                                ->uint32_t {
     const uint32_t g = static_cast<uint32_t>(pair[0]);
     Input in;
     in.x1 = h.x1;
@@ -908,6 +911,7 @@ uint32_t System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, Pa
         sum.work += work[l];
       }
     }
+    return static_cast<uint32_t>(__builtin_popcount(touching));
   };
   auto consecutive = [&](uint32_t g, int count) __attribute__((always_inline)) {
     if (count == lanes) return vi{} + static_cast<int32_t>(g) + lane_offset;
@@ -993,10 +997,10 @@ uint32_t System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, Pa
       }
     }
     const Head h = head(pair, full);
-    const uint32_t bits = live_bits(h, count);
-    if (bits == 0) continue;
-    live_pairs += static_cast<uint32_t>(__builtin_popcount(bits));
-    evaluate_batch(h, pair, count, full);
+    if (none(h.live)) continue;
+    // The pairs that act stand for the live ones here (a history that ends without a release
+    // is rare): the count only chooses the next sweep.
+    live_pairs += evaluate_batch(h, pair, count, full);
   }
   total = sum;
   return live_pairs;
