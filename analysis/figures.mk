@@ -18,9 +18,12 @@ FIG_RUN := $(RUNS)/$(EXP)
 FIG_TABLES := $(FIG_RUN)/tables
 FIG_OUT := $(FIG_RUN)/figures
 FIG_STATES := $(basename $(notdir $(wildcard $(FIG_RUN)/*.h5)))
-# The material's density range of the experiment (make density-range; a seed's run uses its
-# base experiment's), for the relative density in the report's summary.
-FIG_DENSITY_RANGE := $(RUNS)/density-range-$(firstword $(subst -seed, ,$(EXP)))/density-range.csv
+# The material's density range of the experiment, for the relative density in the report's
+# summary: this machine's (make density-range), else the published one (paper:
+# docs/reproduction/density-range.csv, another: docs/reproduction/density-range-<name>/). A
+# seed's run uses its base experiment's.
+FIG_BASE_EXP := $(firstword $(subst -seed, ,$(EXP)))
+FIG_DENSITY_RANGE := $(firstword $(wildcard $(RUNS)/density-range-$(FIG_BASE_EXP)/density-range.csv   docs/reproduction/$(if $(filter paper,$(FIG_BASE_EXP)),,density-range-$(FIG_BASE_EXP)/)density-range.csv))
 # The specimen is left out of the fabric: a loose packing may have no contacts to take one of.
 FIG_TABLE_FILES := $(foreach s,$(FIG_STATES),$(FIG_TABLES)/$(s).series.csv \
   $(FIG_TABLES)/$(s).inspect.json) \
