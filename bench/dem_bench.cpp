@@ -160,8 +160,11 @@ int main(int argc, char** argv) {
       // The stage's law, time step and skin, unless asked otherwise.
       loaded = dem::pipeline::read_checkpoint(checkpoint).system;
       strip(loaded.material);
-      if (!skin_option->empty())
+      if (!skin_option->empty()) {
+        // The restored list holds the pairs within the stored skin: list them again.
         loaded.numerics.skin = skin_fraction * dem::mean_grain_diameter(loaded.particles);
+        loaded.rebuild();
+      }
     } else {
       dem::Material material;  // Table 1
       strip(material);

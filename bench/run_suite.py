@@ -55,9 +55,10 @@ def median(values):
     return v[len(v) // 2] if len(v) % 2 else 0.5 * (v[len(v) // 2 - 1] + v[len(v) // 2])
 
 
-def interleaved(binary, checker, packings, steps, rounds):
+def interleaved(binary, checker, packings, steps, rounds, **bench_args):
     """One dem-bench repeat per (packing, threads) per round, each round after a host check;
-    figures over the rounds, and the host checks."""
+    figures over the rounds (with every round's state hash), and the host checks. bench_args
+    go to run_bench (input_flag, rate)."""
     runs = {}
     hosts = []
     for _ in range(rounds):
@@ -65,7 +66,7 @@ def interleaved(binary, checker, packings, steps, rounds):
         for packing in packings:
             for threads in (1, 2):
                 runs.setdefault((packing, threads), []).append(
-                    run_bench(binary, packing, steps, threads, 1))
+                    run_bench(binary, packing, steps, threads, 1, **bench_args))
     out = []
     for (packing, threads), rs in runs.items():
         r = dict(rs[0])
@@ -78,6 +79,7 @@ def interleaved(binary, checker, packings, steps, rounds):
                 r[key + "_min"], r[key + "_max"] = values[0], values[-1]
         for key in ("contacts", "pairs", "rebuilds"):
             r[key] = sum(x[key] for x in rs) / len(rs)
+        r["state_hash_per_round"] = [x["state_hash"] for x in rs]
         out.append(r)
     return out, hosts
 

@@ -88,33 +88,19 @@ def main():
     print("bench-states: load average %.2f at the start (timings need a quiet machine)" % load,
           file=sys.stderr)
     checker = args.host_check or os.path.join(os.path.dirname(args.bin), "dem-host-check")
-    runs, hosts = {}, []
-    for _ in range(args.rounds):
-        hosts.append(run_suite.host_check(checker))
-        for name, path in args.state:
-            for threads in (1, 2):
-                runs.setdefault((name, threads), []).append(run_suite.run_bench(
-                    args.bin, path, args.steps, threads, 1, input_flag="--checkpoint",
-                    rate=args.rate))
-    states = []
-    for (name, threads), rs in runs.items():
-        hashes = {r["state_hash"] for r in rs}
+    paths = [path for _, path in args.state]
+    if len(set(paths)) != len(paths):
+        ap.error("two states name the same checkpoint")
+    name_of = {path: name for name, path in args.state}
+    runs, hosts = run_suite.interleaved(args.bin, checker, paths, args.steps, args.rounds,
+                                        input_flag="--checkpoint", rate=args.rate)
+    states = [dict(r, state=name_of[r["packing"]]) for r in runs]
+    for name in name_of.values():
+        hashes = {h for r in states if r["state"] == name for h in r["state_hash_per_round"]}
         if len(hashes) != 1:
-            sys.exit("bench-states: %s on %d threads ended in %d different states over the "
-                     "rounds: not reproducible" % (name, threads, len(hashes)))
-        r = dict(rs[0], state=name, repeats=len(rs))
-        for key in ("ns_per_contact_step", "ns_per_particle_step"):
-            values = sorted(x[key] for x in rs)
-            r[key] = run_suite.median(values)
-            r[key + "_per_round"] = [x[key] for x in rs]
-            r[key + "_min"], r[key + "_max"] = values[0], values[-1]
-        r["contacts"] = sum(x["contacts"] for x in rs) / len(rs)
-        states.append(r)
-    for name, _ in args.state:
-        one, two = runs[(name, 1)][0]["state_hash"], runs[(name, 2)][0]["state_hash"]
-        if one != two:
-            sys.exit("bench-states: %s ends in another state on two threads (%s) than on one "
-                     "(%s): the thread count changed a bit" % (name, two, one))
+            sys.exit("bench-states: %s ended in %d different states over the rounds and thread "
+                     "counts (1 and 2): the thread count or the run changed a bit" %
+                     (name, len(hashes)))
     results = {"experiment": args.experiment, "rate": args.rate, "steps": args.steps,
                "rounds": args.rounds, "states": states, "host_checks": hosts,
                "machine": {"cpu": run_suite.cpu_name(), "load_average": load,

@@ -138,13 +138,14 @@ DEM_INLINE vi load_column(const int32_t* column, uint32_t first, vi pair, bool f
   return r;
 }
 
-// Stores lanes [0, count) of v at column[first ...].
-DEM_INLINE void store_column(double* column, uint32_t first, vd v, int count) {
-  if (count == lanes) {
-    store(column + first, v);
+// Stores lanes [0, count) of v at the pairs of `pair`: at once where the batch is a full run of
+// consecutive pairs from pair[0], else pair by pair.
+DEM_INLINE void store_column(double* column, vi pair, vd v, int count, bool full) {
+  if (full) {
+    store(column + pair[0], v);
     return;
   }
-  for (int l = 0; l < count; ++l) column[first + l] = v[l];
+  for (int l = 0; l < count; ++l) column[pair[l]] = v[l];
 }
 
 }  // namespace dem::batch

@@ -801,15 +801,6 @@ uint32_t System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, Pa
     h.live = h.touch | h.active | was_released;
     return h;
   };
-  // Lanes [0, count) of a column, at the pairs of `pair`.
-  auto put_column = [&](double* column, vi pair, vd value, int count, bool full)
-      __attribute__((always_inline)) {
-    if (full)
-      store(column + pair[0], value);
-    else
-      for (int l = 0; l < count; ++l) column[pair[l]] = value[l];
-  };
-
   // Returns how many of its lanes act (touching or released).
   auto evaluate_batch = [&](const Head& h, vi pair, int count, bool full)
                             __attribute__((always_inline))
@@ -848,18 +839,19 @@ uint32_t System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, Pa
       return select(acts, a, zero3());
     };
     auto put = [&](Vec3Columns & column, const V3& a) __attribute__((always_inline)) {
-      put_column(column.x.data(), pair, a.x, count, full);
-      put_column(column.y.data(), pair, a.y, count, full);
-      put_column(column.z.data(), pair, a.z, count, full);
+      store_column(column.x.data(), pair, a.x, count, full);
+      store_column(column.y.data(), pair, a.y, count, full);
+      store_column(column.z.data(), pair, a.z, count, full);
     };
     const V3 force = kept(out.force), moment1 = kept(out.moment1), moment2 = kept(out.moment2);
     put(pl.shear_force, kept(out.shear_force));
     put(pl.rolling_moment, kept(out.rolling_moment));
     put(pl.normal, kept(out.normal));
     if constexpr (Law::has_dashpots)
-      put_column(pl.own_momentum.data(), pair, out.own_momentum, count, full);
+      store_column(pl.own_momentum.data(), pair, out.own_momentum, count, full);
     put(pl.force, force);
-    put_column(pl.normal_spring.data(), pair, select(touch, out.normal_spring, vd{}), count, full);
+    store_column(pl.normal_spring.data(), pair, select(touch, out.normal_spring, vd{}), count,
+                 full);
     if constexpr (!Inner) {
       // Subtracting F and adding -F give the same bits, so particle 1's share is -F.
       alignas(64) double lane[9][lanes];
