@@ -16,7 +16,7 @@ writes into --out (docs/reproduction/ for the paper run):
   stages.csv         stage, steps, wall time (s) and threads of every checkpoint's stage
   seeds.md           the anisotropy per specimen seed and its noise floor (make seeds), if any
   rate-check/, liquefaction-check/   the side checks' event records (and the rate check's
-                     comparison and half-rate series, the rate ladder's table), where the run
+                     comparison, its half- and quarter-rate series, the rate ladder's table), where the run
                      has them
 The output folder is replaced as a whole (written beside it, then renamed), so a failure
 never leaves a half-published result. Entries of the old folder that this script does not
@@ -167,9 +167,10 @@ def main():
         seeds = run + "-seeds.md"  # make seeds EXP=<exp> ... writes it beside the run folder
         if os.path.exists(seeds):
             shutil.copy2(seeds, os.path.join(staging, "seeds.md"))
-        halved = os.path.join(run, "rate-check", "halved.series.csv")
-        if os.path.exists(halved):
-            own_segment(halved, os.path.join(staging, "rate-check", "a_half_rate.csv"))
+        for series, published in (("halved", "a_half_rate"), ("quartered", "a_quarter_rate")):
+            source = os.path.join(run, "rate-check", series + ".series.csv")
+            if os.path.exists(source):
+                own_segment(source, os.path.join(staging, "rate-check", published + ".csv"))
 
         missing_events = sorted(set(states) - set(found))
         if os.path.isdir(out):

@@ -1,18 +1,22 @@
 #!/usr/bin/env python3
 """Rate-convergence check of the cyclic and the monotonic stage: the same shear from the same
-consolidated state at a rate and at half of it; for the monotonic shear also against the chaos
-floor, the same shear with a 5 % longer time step.
+consolidated state at a rate, at half of it and (the cyclic stage) at a quarter of it; for the
+monotonic shear also against the chaos floor, the same shear with a 5 % longer time step.
 
 `make rate-check EXP=<name>` runs the study experiments/studies/rate-check.json on runs/<name>/
-(dem-cyclic again from consolidated.h5 with cyclic.strain_rate halved, into
-rate-check/a_half_rate.h5, and the two monotonic runs below), then this script, which only
-reads: dem-series of the checkpoints, then the comparison, written as Markdown to
-rate-check/rate_check.md (which the report includes). Printed and written: per run the rate,
-the largest inertial number, the cycles to initial liquefaction (p' < 0.05 p'0, report.py's
-definition) and the residual strain at the end; then
-the change of the effective stress path: the RMS and largest difference of p'(N) and tau(N) over
-the cycles both runs cover before the first of them liquefies, normalised by p'0, and the same
-over the whole common range.
+(dem-cyclic again from consolidated.h5 with cyclic.strain_rate halved and quartered, into
+rate-check/a_half_rate.h5 and a_quarter_rate.h5, and the two monotonic runs below), then this
+script, which only reads: dem-series of the checkpoints, then the comparison, written as
+Markdown to rate-check/rate_check.md (which the report includes). Printed and written: per run
+the rate, the largest inertial number, the cycles to initial liquefaction (p' < 0.05 p'0,
+report.py's definition) and the residual strain at the end; per cyclic run what the fidelity
+criteria read after the onset (the reversal strains at which tau regained tau_amp, [a], the
+medians of Z, P_s and P_r where |tau| >= 0.5 tau_amp), and the half-rate run's verdict on each
+cyclic line (onset within one cycle, first two reversals within 2 points, medians within 0.3,
+10 and 10 points); then the change of the effective stress path: the RMS and largest
+difference of p'(N) and tau(N) over the cycles both runs cover before the first of them
+liquefies, normalised by p'0, and the same over the whole common range. The quarter-rate row
+is left out where its checkpoint is missing.
 
 The monotonic part: dem-shear --monotonic + again from consolidated.h5 at half of
 monotonic.strain_rate (rate-check/mono_half_rate.h5) and at the rate itself with
@@ -62,6 +66,92 @@ def describe(rows, p0):
         "rate": float(np.nanmax(rate)) if rate is not None and rate.size else None,
         "cycles": float(clock[-1]),
     }
+
+
+# The cyclic lines of the fidelity criteria for the half-rate run (the run at half the rate
+# against the experiment's): the onset within one cycle, the first two reversal strains after it
+# within 2 points of strain, and the recovery medians within 0.3 in Z and 10 points in P_s, P_r.
+ONSET_TOLERANCE_CYCLES = 1.0
+REVERSAL_TOLERANCE = 0.02
+MEDIAN_TOLERANCES = {"Z": 0.3, "P_s": 0.10, "P_r": 0.10}
+# A reversal regained the amplitude when |tau| there is at least this share of tau_amp; a
+# reversal the strain cap triggered carries less (tables.shear_amplitude's threshold).
+REGAINED_SHARE = 0.9
+
+
+def cyclic_outcome(rows, p0):
+    """What the fidelity criteria read from one cyclic stage: the cycles to initial liquefaction,
+    the strains (fractions) of the reversals from that half-cycle on at which tau regained the
+    amplitude, up to the first the strain cap triggered, the residual strain and tau at the end,
+    and the medians of Z = 2C/N, P_s and P_r over the samples after initial liquefaction with
+    |tau| >= 0.5 tau_amp (None where no sample is)."""
+    amplitude = tb.shear_amplitude(rows) or float("nan")
+    liq = report.liquefaction(rows, p0)
+    initial = liq["initial"]
+    out = {"amplitude": amplitude, "cycles_to_liquefaction": None, "reversals": [],
+           "residual_strain": float(rows["strain_zx"][-1]), "final_tau": float(rows["tau"][-1]),
+           "medians": {"Z": None, "P_s": None, "P_r": None}, "recovered_samples": 0}
+    if initial is None:
+        return out
+    out["cycles_to_liquefaction"] = float(liq["clock"][initial])
+    # The reversal that ends the half-cycle of the onset is the first one after its sample.
+    for k in liq["reversals"]:
+        if k < initial:
+            continue
+        if abs(rows["tau"][k]) < REGAINED_SHARE * amplitude:
+            break
+        out["reversals"].append(float(rows["strain_zx"][k]))
+    recovered = report.phases(rows, p0, amplitude, liq)["recovered"]
+    out["recovered_samples"] = int(np.count_nonzero(recovered))
+    if out["recovered_samples"]:
+        for name, column in (("Z", "coordination"), ("P_s", "P_s"), ("P_r", "P_r")):
+            out["medians"][name] = float(np.median(rows[column][recovered]))
+    return out
+
+
+def half_rate_verdicts(reference, halved):
+    """(criterion, holds, text) for each cyclic line of the half-rate check; holds is None where
+    a run lacks what the criterion compares."""
+    verdicts = []
+    na, nb = reference["cycles_to_liquefaction"], halved["cycles_to_liquefaction"]
+    if na is None or nb is None:
+        verdicts.append(("onset within one cycle", None, "a run does not liquefy"))
+    else:
+        verdicts.append(("onset within one cycle", abs(nb - na) <= ONSET_TOLERANCE_CYCLES,
+                         f"{nb:.2f} against {na:.2f} cycles"))
+    ra, rb = reference["reversals"], halved["reversals"]
+    for i, label in ((0, "first"), (1, "second")):
+        name = f"{label} reversal after the onset within 2 points"
+        if len(ra) <= i or len(rb) <= i:
+            verdicts.append((name, None, "a run has no such reversal that regained τ_amp"))
+        else:
+            verdicts.append((name, abs(rb[i] - ra[i]) <= REVERSAL_TOLERANCE,
+                             f"{100 * rb[i]:+.1f} against {100 * ra[i]:+.1f} %"))
+    for key, tolerance in MEDIAN_TOLERANCES.items():
+        unit = "" if key == "Z" else " points"
+        scale = 1.0 if key == "Z" else 100.0
+        name = f"recovery median of {key} within {scale * tolerance:g}{unit}"
+        ma, mb = reference["medians"][key], halved["medians"][key]
+        if ma is None or mb is None:
+            verdicts.append((name, None, "a run has no sample with \\|τ\\| ≥ 0.5 τ_amp after the onset"))
+        else:
+            verdicts.append((name, abs(mb - ma) <= tolerance,
+                             f"{scale * mb:.2f} against {scale * ma:.2f}"))
+    return verdicts
+
+
+def outcome_row(name, rate, x):
+    """One Markdown row of the three-rate table."""
+    def median(key, scale, fmt):
+        value = x["medians"][key]
+        return "–" if value is None else format(scale * value, fmt)
+    reversals = " ".join(f"{100 * g:+.1f}" for g in x["reversals"]) or "none"
+    medians = (f"{median('Z', 1, '.2f')} / {median('P_s', 100, '.0f')} % / "
+               f"{median('P_r', 100, '.0f')} % ({x['recovered_samples']})"
+               if x["recovered_samples"] else "– (no sample)")
+    return (f"| {name} | {rate:g} | {report.num(x['cycles_to_liquefaction'], '.2f')} | "
+            f"{reversals} | {100 * x['residual_strain']:+.2f} % (τ {x['final_tau'] / 1e3:+.2f} kPa) | "
+            f"{medians} |")
 
 
 def path_difference(a, ra, b, rb, p0, until):
@@ -161,17 +251,21 @@ def main():
 
     rate = float(resolve(args)["cyclic"]["strain_rate"])
     out_dir = os.path.join(args.run, "rate-check")
-    halved = require(os.path.join(out_dir, "a_half_rate.h5"))
-    require(os.path.join(args.run, "a.h5"))
+    runs = [("experiment rate", rate, require(os.path.join(args.run, "a.h5")), "reference"),
+            ("half rate", rate / 2, require(os.path.join(out_dir, "a_half_rate.h5")), "halved")]
+    quarter = os.path.join(out_dir, "a_quarter_rate.h5")
+    if os.path.exists(quarter):
+        runs.append(("quarter rate", rate / 4, quarter, "quartered"))
     csv = {}
-    for name, checkpoint in (("reference", os.path.join(args.run, "a.h5")), ("halved", halved)):
+    for _, _, checkpoint, name in runs:
         csv[name] = os.path.join(out_dir, f"{name}.series.csv")
         export_series([os.path.join(args.bin, "dem-series"), checkpoint, "--csv", csv[name],
              "--json", os.path.join(out_dir, f"{name}.lineage.json")])
     with open(os.path.join(out_dir, "reference.lineage.json")) as f:
         p0 = float(json.load(f)["controller"]["p0"])
 
-    ra, rb = segment_rows(csv["reference"], "cyclic"), segment_rows(csv["halved"], "cyclic")
+    rows = {name: segment_rows(csv[name], "cyclic") for _, _, _, name in runs}
+    ra, rb = rows["reference"], rows["halved"]
     a, b = describe(ra, p0), describe(rb, p0)
     liquefied = [x["cycles_to_liquefaction"] for x in (a, b) if x["cycles_to_liquefaction"]]
     common = min(a["cycles"], b["cycles"])
@@ -180,9 +274,10 @@ def main():
     whole = path_difference(a, ra, b, rb, p0, common)
 
     lines = [
-        f"The cyclic stage run twice from `consolidated.h5`: at the experiment's "
-        f"cyclic.strain_rate = {rate:g} 1/s (`a.h5`) and at {rate / 2:g} 1/s "
-        "(`rate-check/a_half_rate.h5`, `make rate-check`).",
+        f"The cyclic stage run again from `consolidated.h5`: at the experiment's "
+        f"cyclic.strain_rate = {rate:g} 1/s (`a.h5`), at {rate / 2:g} 1/s "
+        "(`rate-check/a_half_rate.h5`) and, where it was run, at "
+        f"{rate / 4:g} 1/s (`rate-check/a_quarter_rate.h5`; `make rate-check`).",
         "",
         "| run | shear rate (1/s) | max inertial number | cycles to initial liquefaction | "
         "residual γ at the end (%) |",
@@ -193,6 +288,33 @@ def main():
             f"| {name} | {report.num(x['rate'], '.3g')} | {report.num(x['max_inertial'], '.2e')} | "
             f"{report.num(x['cycles_to_liquefaction'], '.2f')} | {100 * x['residual_strain']:+.2f} |"
         )
+    outcomes = {name: cyclic_outcome(rows[name], p0) for _, _, _, name in runs}
+    lines += [
+        "",
+        "After initial liquefaction (p′ < 0.05 p′₀): the strains of the reversals at which τ "
+        "regained τ_amp, from the half-cycle of the onset on up to the first the strain cap "
+        "ended; [a], the residual strain at the end, with τ there; and the medians of Z = 2C/N, "
+        "P_s and P_r over the samples after the onset with |τ| ≥ 0.5 τ_amp (their number in "
+        "brackets):",
+        "",
+        "| run | rate (1/s) | N_L (cycles) | reversal strains after the onset (%) | [a] | "
+        "medians Z / P_s / P_r (samples) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, run_rate, _, name in runs:
+        lines.append(outcome_row(label, run_rate, outcomes[name]))
+    verdicts = half_rate_verdicts(outcomes["reference"], outcomes["halved"])
+    lines += [
+        "",
+        "The half-rate run against the experiment's, line by line (the fidelity criteria; [a] "
+        "depends on how many half-cycles follow the onset and is not held to the experiment's):",
+        "",
+        "| criterion | half rate against experiment rate | holds |",
+        "|---|---|---|",
+    ]
+    for criterion, holds, text in verdicts:
+        mark = "–" if holds is None else ("yes" if holds else "**no**")
+        lines.append(f"| {criterion} | {text} | {mark} |")
     lines += [
         "",
         "Change of the effective stress path, |Δ|/p′₀ on the clock of cycles:",

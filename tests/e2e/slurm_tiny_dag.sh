@@ -188,13 +188,14 @@ done
 echo "rate-ladder and rate-check on tiny, locally and through Slurm: $(seconds "$t0" "$(now)") s"
 [ "$(grep -c 'launch-stage --job-name tiny/rate-check/ladder/' "$work/studies-slurm.log")" -eq 3 ] ||
   fail "expected the ladder's 3 points as Slurm jobs"
-[ "$(grep -c 'launch-stage --job-name tiny/rate-check/[a-z_]* ' "$work/studies-slurm.log")" -eq 3 ] ||
-  fail "expected the rate check's 3 points as Slurm jobs"
+[ "$(grep -c 'launch-stage --job-name tiny/rate-check/[a-z_]* ' "$work/studies-slurm.log")" -eq 4 ] ||
+  fail "expected the rate check's 4 points as Slurm jobs"
 if grep -q 'launch-stage' "$work/studies-local.log"; then fail "LAUNCH=local went through the launcher"; fi
-for folder in rate-check rate-check/ladder; do
+for folder_points in rate-check:4 rate-check/ladder:3; do
+  folder=${folder_points%:*} expected=${folder_points#*:}
   events_of "$work/local/tiny/$folder/events.jsonl" | awk '{print $1, $2}' >"$work/study-local.hashes"
   events_of "$work/slurm/tiny/$folder/events.jsonl" | awk '{print $1, $2}' >"$work/study-slurm.hashes"
-  [ "$(wc -l <"$work/study-slurm.hashes")" -eq 3 ] || fail "expected 3 ok events in $folder"
+  [ "$(wc -l <"$work/study-slurm.hashes")" -eq "$expected" ] || fail "expected $expected ok events in $folder"
   diff <(sort "$work/study-local.hashes") <(sort "$work/study-slurm.hashes") >&2 ||
     fail "$folder: state hashes through Slurm differ from the local run"
   if events_of "$work/slurm/tiny/$folder/events.jsonl" | awk '$3 == "-"' | grep -q .; then
