@@ -1,10 +1,13 @@
 # Run at build time (not configure time), so that the version a stage records is the code its
 # binary was built from, also after commits built incrementally without a new configure.
 # The version is the last commit that changed the compiled sources, with "-dirty" when they
-# have uncommitted changes: a commit of documents or experiment settings leaves it, and with it
-# every binary and every checkpoint of the make DAG, as it was. OUTPUT is rewritten only when
-# the text changes, so that an unchanged version recompiles nothing.
-set(code_paths CMakeLists.txt cmake engine pipeline stages analysis)
+# have uncommitted changes: a commit or an edit of documents, experiment settings or the Python
+# and make files beside the C++ (analysis/, pipeline/make/) leaves it, and with it every binary
+# and every checkpoint of the make DAG, as it was. OUTPUT is rewritten only when the text
+# changes, so that an unchanged version recompiles nothing.
+set(code_paths CMakeLists.txt cmake engine stages bench
+               pipeline/CMakeLists.txt pipeline/include pipeline/src pipeline/tools
+               analysis/CMakeLists.txt analysis/*.cpp analysis/*.hpp)
 execute_process(COMMAND git log -1 --format=%H -- ${code_paths}
                 WORKING_DIRECTORY ${SOURCE_DIR}
                 OUTPUT_VARIABLE commit OUTPUT_STRIP_TRAILING_WHITESPACE
