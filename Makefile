@@ -19,7 +19,7 @@ $(error LAUNCH must be local or slurm, not '$(LAUNCH)')
 endif
 
 .PHONY: all help deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds timeline \
-  rate-check rate-ladder liquefaction-check recovery-check clean format quick paper run-experiment docs-reference sweep \
+  rate-check rate-ladder liquefaction-check recovery-check clean format quick paper paper-lab-void-ratio run-experiment docs-reference sweep \
   calibrate modulus-curve modulus-curve-only density-range bench-states
 
 all: quick ## the default: install missing packages, build, run the quick study with figures
@@ -39,9 +39,13 @@ quick: build ## the 1,000-grain study: DAG, figures, runs/quick/report.md (minut
 	$(MAKE) --no-print-directory run-experiment EXP=quick
 	$(MAKE) --no-print-directory figures-only EXP=quick
 
-paper: build ## the 10,000-grain study of the paper: DAG, figures, report
+paper: build ## the 10,000-grain study of the paper, its specimen at Toyoura's relative density in this law's terms: DAG, figures, report
 	$(MAKE) --no-print-directory run-experiment EXP=paper
 	$(MAKE) --no-print-directory figures-only EXP=paper
+
+paper-lab-void-ratio: build ## the same study at the paper's laboratory void ratio e0 = 0.743: DAG, figures, report
+	$(MAKE) --no-print-directory run-experiment EXP=paper-lab-void-ratio
+	$(MAKE) --no-print-directory figures-only EXP=paper-lab-void-ratio
 
 # Figures and report: make figures EXP=quick|paper (after a run).
 include analysis/figures.mk
