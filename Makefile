@@ -19,7 +19,7 @@ $(error LAUNCH must be local or slurm, not '$(LAUNCH)')
 endif
 
 .PHONY: all help deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds timeline \
-  rate-check rate-ladder liquefaction-check recovery-check clean format quick paper paper-lab-void-ratio run-experiment docs-reference sweep \
+  rate-check rate-ladder rate-ladder-recon liquefaction-check recovery-check clean format quick paper paper-lab-void-ratio run-experiment docs-reference sweep \
   calibrate modulus-curve modulus-curve-only density-range bench-states
 
 all: quick ## the default: install missing packages, build, run the quick study with figures
@@ -158,6 +158,14 @@ rate-ladder: build ## EXP's monotonic shear at RATES (1/s) to LADDER_STRAIN: the
 	  --var "rates=$(RATES)" --var strain=$(LADDER_STRAIN))
 	$(PYTHON) analysis/rate_ladder.py --run $(LADDER_RUN) --bin $(BIN) --rates "$(RATES)" \
 	  --strain $(LADDER_STRAIN)
+
+# The same ladder from the reconsolidation of [a] (recon_a.h5): the monotonic shear after
+# reconsolidation, the other monotonic kind of the DAG (runs/<exp>/rate-check/ladder-recon_a/).
+rate-ladder-recon: build ## EXP's monotonic shear after reconsolidation (recon_a) at RATES (1/s) to LADDER_STRAIN
+	$(call run_study,experiments/studies/rate-ladder-recon.json,--run $(LADDER_RUN) \
+	  --var "rates=$(RATES)" --var strain=$(LADDER_STRAIN))
+	$(PYTHON) analysis/rate_ladder.py --run $(LADDER_RUN) --bin $(BIN) --rates "$(RATES)" \
+	  --strain $(LADDER_STRAIN) --from recon_a
 
 # The cyclic stage from the same consolidated state continued until initial liquefaction (at
 # most LIQ_CYCLES cycles), for a specimen that does not liquefy within cyclic.cycles: its event

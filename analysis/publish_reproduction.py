@@ -16,7 +16,7 @@ writes into --out (docs/reproduction/ for the paper run):
   stages.csv         stage, steps, wall time (s) and threads of every checkpoint's stage
   seeds.md           the anisotropy per specimen seed and its noise floor (make seeds), if any
   rate-check/, liquefaction-check/   the side checks' event records (and the rate check's
-                     comparison, its half- and quarter-rate series, the rate ladder's table), where the run
+                     comparison, its half- and quarter-rate series, the rate ladders' tables), where the run
                      has them
 The output folder is replaced as a whole (written beside it, then renamed), so a failure
 never leaves a half-published result. Entries of the old folder that this script does not
@@ -157,6 +157,8 @@ def main():
         # their numbers in the report can be checked too.
         for check, files in (("rate-check", ("events.jsonl", "rate_check.md")),
                              (os.path.join("rate-check", "ladder"),
+                              ("events.jsonl", "ladder.md", "ladder.csv")),
+                             (os.path.join("rate-check", "ladder-recon_a"),
                               ("events.jsonl", "ladder.md", "ladder.csv")),
                              ("liquefaction-check", ("events.jsonl",))):
             for name in files:

@@ -39,6 +39,19 @@ def run_names(rates):
         [(f"mono_{rate_name(rates[0])}_replica", "replica")]
 
 
+# The fidelity criteria's monotonic line: a rate has converged when its step to the next
+# slower rate changes the curve by at most 3 % of the peak |tau|, or by at most twice the
+# chaos floor.
+STEP_TOLERANCE = 0.03
+FLOOR_FACTOR = 2.0
+
+
+def ladder_folder(start):
+    """The ladder's folder under the run folder: rate-check/ladder from consolidated.h5, else
+    rate-check/ladder-<start> (experiments/studies/rate-ladder-recon.json: from recon_a)."""
+    return os.path.join("rate-check", "ladder" if start == "consolidated" else "ladder-" + start)
+
+
 def ladder_rows(rates, curves, costs):
     """One row per rate, fastest first: the error against the next slower rate (None for the
     slowest) and the run's cost; `curves` and `costs` are keyed by rate, plus "replica"."""
@@ -53,11 +66,13 @@ def ladder_rows(rates, curves, costs):
                "strain_end": float(abs(c["strain_zx"][-1] - c["strain_zx"][0])),
                "p_end_kPa": float(c["p"][-1]) * report.KPA,
                "tau_end_kPa": float(c["tau"][-1]) * report.KPA,
-               "error_vs_slower": None, "floor": floor, "within_floor": None}
+               "error_vs_slower": None, "floor": floor, "within_floor": None,
+               "converged": None}
         if i + 1 < len(rates):
             error = rate_check.curve_error(curves[rates[i + 1]], c)["error"]
             row["error_vs_slower"] = error
             row["within_floor"] = error <= floor
+            row["converged"] = error <= max(STEP_TOLERANCE, FLOOR_FACTOR * floor)
         rows.append(row)
     return rows
 
@@ -69,29 +84,37 @@ def other_strains(rows, strain, tolerance=2e-3):
 
 
 def markdown(rows, strain, source):
+    after = "reconsolidation" if "recon" in os.path.basename(source) else "consolidation"
     lines = [
-        f"The monotonic shear after consolidation (`{source}`) to γ = {100 * strain:g} % at each "
+        f"The monotonic shear after {after} (`{source}`) to γ = {100 * strain:g} % at each "
         "rate of the ladder, one thread per run; each rate compared with the next slower one "
         "(RMS of the τ and p′ differences on a strain grid over the slower run's peak |τ|, the "
         "larger of the two), and the fastest with a replica at numerics.dt_factor × 1.05 "
-        f"(the chaos floor: {rows[0]['floor']:.3f}).",
+        f"(the chaos floor: {rows[0]['floor']:.3f}). A rate has converged where its error is at "
+        f"most {STEP_TOLERANCE:g} or at most {FLOOR_FACTOR:g} times the floor.",
         "",
         "| rate (1/s) | steps | stage time (s) | max inertial number | p′ at the end (kPa) | "
-        "τ at the end (kPa) | error against the next slower rate | within the floor |",
-        "|---|---|---|---|---|---|---|---|",
+        "τ at the end (kPa) | error against the next slower rate | within the floor | "
+        "converged |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
+    def mark(value):
+        return "" if value is None else ("yes" if value else "no")
     for r in rows:
-        within = "" if r["within_floor"] is None else ("yes" if r["within_floor"] else "no")
         lines.append(
             f"| {r['rate_per_s']:g} | {report.num(r['steps'], ',d')} | "
             f"{report.num(r['stage_s'], '.0f')} | {report.num(r['max_inertial_number'], '.1e')} | "
             f"{r['p_end_kPa']:.1f} | {r['tau_end_kPa']:.1f} | "
-            f"{report.num(r['error_vs_slower'], '.3f')} | {within} |")
-    converged = [r for r in rows if r["within_floor"]]
-    lines += ["", (f"The fastest rate within the floor: {converged[0]['rate_per_s']:g} 1/s."
-                   if converged else
-                   "No rate of the ladder is within the floor of the next slower one: the "
-                   "converged rate lies below the slowest rate measured.")]
+            f"{report.num(r['error_vs_slower'], '.3f')} | {mark(r['within_floor'])} | "
+            f"{mark(r['converged'])} |")
+    within = [r for r in rows if r["within_floor"]]
+    settled = [r for r in rows if r["converged"]]
+    lines += ["", (f"The fastest rate within the floor: {within[0]['rate_per_s']:g} 1/s. "
+                   if within else "No rate of the ladder is within the floor of the next slower "
+                   "one. ")
+              + (f"The fastest converged rate: {settled[0]['rate_per_s']:g} 1/s."
+                 if settled else "No rate has converged: the converged rate lies below the "
+                 "slowest rate measured.")]
     return "\n".join(lines) + "\n"
 
 
@@ -108,6 +131,9 @@ def main():
     ap.add_argument("--bin", required=True, help="folder of the tool executables")
     ap.add_argument("--rates", default="10 5 2 1", help="shear rates in 1/s (default: 10 5 2 1)")
     ap.add_argument("--strain", type=float, default=0.05, help="common strain (default 0.05)")
+    ap.add_argument("--from", dest="start", default="consolidated",
+                    help="the run folder's checkpoint the ladder starts from (default "
+                    "consolidated; recon_a: the ladder of make rate-ladder-recon)")
     args = ap.parse_args()
 
     try:
@@ -116,14 +142,14 @@ def main():
         raise SystemExit(f"rate_ladder: --rates must list numbers, got '{args.rates}'")
     if len(rates) < 2 or rates[-1] <= 0 or not 0 < args.strain <= 0.5:
         raise SystemExit("rate_ladder: needs at least two positive rates and 0 < --strain <= 0.5")
-    source = os.path.join(args.run, "consolidated.h5")
-    out_dir = os.path.join(args.run, "rate-check", "ladder")
+    source = os.path.join(args.run, args.start + ".h5")
+    out_dir = os.path.join(args.run, ladder_folder(args.start))
     names = run_names(rates)
     missing = [n for n, _ in names if not os.path.exists(os.path.join(out_dir, n + ".h5"))]
     if missing:
         raise SystemExit(f"rate_ladder: {', '.join(missing)} missing in {out_dir}: run make "
-                         "rate-ladder, which runs the study experiments/studies/rate-ladder.json "
-                         "first")
+                         "rate-ladder (rate-ladder-recon), which runs the study "
+                         "experiments/studies/rate-ladder.json (rate-ladder-recon.json) first")
 
     curves, costs = {}, {}
     for name, key in names:

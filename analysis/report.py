@@ -302,7 +302,8 @@ def write_calibration(w, tables_folder, experiment, specimen):
     """The calibration section: the contact law and generation settings the run used (from its
     parameter stamps, runs/<exp>/params/), the experiment's calibration notes
     (experiments/<exp>.calibration.md), the rate check (rate-check/rate_check.md) and the rate
-    ladder (rate-check/ladder/ladder.md)."""
+    ladders after consolidation and after reconsolidation (rate-check/ladder/ladder.md,
+    rate-check/ladder-recon_a/ladder.md)."""
     run_folder = os.path.dirname(os.path.abspath(tables_folder))
     stamp = os.path.join(run_folder, "params", "specimen.json")
     w("## Calibration (paper §2.3)")
@@ -340,13 +341,14 @@ def write_calibration(w, tables_folder, experiment, specimen):
     else:
         w(f"No rate check for this run (`make rate-check EXP={experiment}` writes one).")
     w("")
-    ladder = os.path.join(run_folder, "rate-check", "ladder", "ladder.md")
-    if os.path.exists(ladder):
-        w(f"The rate ladder (`make rate-ladder EXP={experiment}`, `rate-check/ladder/`):")
-        w("")
-        with open(ladder) as f:
-            w(f.read().rstrip())
-        w("")
+    for folder, target in (("ladder", "rate-ladder"), ("ladder-recon_a", "rate-ladder-recon")):
+        ladder = os.path.join(run_folder, "rate-check", folder, "ladder.md")
+        if os.path.exists(ladder):
+            w(f"The rate ladder (`make {target} EXP={experiment}`, `rate-check/{folder}/`):")
+            w("")
+            with open(ladder) as f:
+                w(f.read().rstrip())
+            w("")
 
 
 def density_range_row(path, e0):

@@ -43,6 +43,33 @@ class RateLadder(unittest.TestCase):
         self.assertIn("The fastest rate within the floor: 5 1/s.",
                       rate_ladder.markdown(rows, 0.05, "consolidated.h5"))
 
+    def test_converged_at_three_percent_or_twice_the_floor(self):
+        # Peak tau 40 kPa. Floor 0.01 (replica 0.4 kPa off). 10 against 5 1/s: 1.2 kPa, 0.03,
+        # converged by the 3 % line though outside the floor; 5 against 2 1/s: 1.24 kPa, 0.031,
+        # neither 3 % nor twice the floor.
+        rates = [10.0, 5.0, 2.0]
+        curves = {10.0: curve(2.44e3), 5.0: curve(1.24e3), 2.0: curve(0.0),
+                  "replica": curve(2.84e3)}
+        costs = {r: {"steps": 100, "wall_s": 1.0} for r in rates + ["replica"]}
+        rows = rate_ladder.ladder_rows(rates, curves, costs)
+        self.assertEqual([r["converged"] for r in rows], [True, False, None])
+        self.assertIn("The fastest converged rate: 10 1/s.",
+                      rate_ladder.markdown(rows, 0.05, "consolidated.h5"))
+        # A floor of 0.02 (replica 0.8 kPa off): 0.031 is within twice of it.
+        curves["replica"] = curve(3.24e3)
+        rows = rate_ladder.ladder_rows(rates, curves, costs)
+        self.assertEqual([r["converged"] for r in rows], [True, True, None])
+
+    def test_the_ladder_after_reconsolidation_has_its_own_folder(self):
+        self.assertEqual(rate_ladder.ladder_folder("consolidated"),
+                         os.path.join("rate-check", "ladder"))
+        self.assertEqual(rate_ladder.ladder_folder("recon_a"),
+                         os.path.join("rate-check", "ladder-recon_a"))
+        self.assertIn("after reconsolidation", rate_ladder.markdown(
+            [{"rate_per_s": 10.0, "steps": 1, "stage_s": 1.0, "max_inertial_number": 1e-4,
+              "p_end_kPa": 1.0, "tau_end_kPa": 1.0, "error_vs_slower": None, "floor": 0.01,
+              "within_floor": None, "converged": None}], 0.05, "recon_a.h5"))
+
     def test_a_run_to_another_strain_is_named(self):
         rows = [{"rate_per_s": 10.0, "strain_end": 0.05}, {"rate_per_s": 5.0, "strain_end": 0.1},
                 {"rate_per_s": 2.0, "strain_end": 0.0499}]
