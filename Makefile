@@ -19,7 +19,7 @@ $(error LAUNCH must be local or slurm, not '$(LAUNCH)')
 endif
 
 .PHONY: all help deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds timeline \
-  rate-check rate-ladder rate-ladder-recon liquefaction-check recovery-check clean format quick paper paper-lab-void-ratio run-experiment docs-reference sweep \
+  rate-check rate-ladder rate-ladder-recon dashpot-diagnostics liquefaction-check recovery-check clean format quick paper paper-lab-void-ratio run-experiment docs-reference sweep \
   calibrate modulus-curve modulus-curve-only density-range bench-states
 
 all: quick ## the default: install missing packages, build, run the quick study with figures
@@ -158,6 +158,14 @@ rate-ladder: build ## EXP's monotonic shear at RATES (1/s) to LADDER_STRAIN: the
 	  --var "rates=$(RATES)" --var strain=$(LADDER_STRAIN))
 	$(PYTHON) analysis/rate_ladder.py --run $(LADDER_RUN) --bin $(BIN) --rates "$(RATES)" \
 	  --strain $(LADDER_STRAIN)
+
+# What gives the paper's loops at e0 = 0.743 (EXP=paper-lab-void-ratio): the cyclic stage with
+# the shear dashpot off while sliding, with beta 0.1 and at 20 1/s, and the monotonic ladder at
+# RATES with the shear dashpot off while sliding (runs/<exp>/diagnostics/diagnostics.md, in the
+# report). Paper scale: three cyclic stages and a ladder, about an hour on 2 cores.
+dashpot-diagnostics: build ## EXP's cyclic stage and rate ladder with dashpot_mode 2, beta 0.1 and at 20 1/s
+	$(call run_study,experiments/studies/dashpot-diagnostics.json,--var "rates=$(RATES)")
+	$(PYTHON) analysis/dashpot_diagnostics.py --run $(RUNS)/$(EXP) --bin $(BIN) --rates "$(RATES)"
 
 # The same ladder from the reconsolidation of [a] (recon_a.h5): the monotonic shear after
 # reconsolidation, the other monotonic kind of the DAG (runs/<exp>/rate-check/ladder-recon_a/).

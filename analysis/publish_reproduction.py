@@ -15,9 +15,10 @@ writes into --out (docs/reproduction/ for the paper run):
                      comparing a re-run bit for bit
   stages.csv         stage, steps, wall time (s) and threads of every checkpoint's stage
   seeds.md           the anisotropy per specimen seed and its noise floor (make seeds), if any
-  rate-check/, liquefaction-check/   the side checks' event records (and the rate check's
-                     comparison, its half- and quarter-rate series, the rate ladders' tables), where the run
-                     has them
+  rate-check/, liquefaction-check/, diagnostics/
+                     the side checks' event records (and the rate check's comparison, its
+                     half- and quarter-rate series, the rate ladders' tables, the dashpot
+                     diagnostics' table), where the run has them
 The output folder is replaced as a whole (written beside it, then renamed), so a failure
 never leaves a half-published result. Entries of the old folder that this script does not
 write (OWN below: other publications placed beside it, such as calibration/ or modulus-quick/)
@@ -34,7 +35,7 @@ import tempfile
 
 # What a publication consists of; everything else in --out belongs to someone else.
 OWN = {"report.md", "figures", "series", "fabric", "events.jsonl", "hashes.txt", "stages.csv",
-       "seeds.md", "rate-check", "liquefaction-check"}
+       "seeds.md", "rate-check", "liquefaction-check", "diagnostics"}
 
 
 def carry_over_others(out, staging):
@@ -160,7 +161,8 @@ def main():
                               ("events.jsonl", "ladder.md", "ladder.csv")),
                              (os.path.join("rate-check", "ladder-recon_a"),
                               ("events.jsonl", "ladder.md", "ladder.csv")),
-                             ("liquefaction-check", ("events.jsonl",))):
+                             ("liquefaction-check", ("events.jsonl",)),
+                             ("diagnostics", ("events.jsonl", "diagnostics.md"))):
             for name in files:
                 source = os.path.join(run, check, name)
                 if os.path.exists(source):

@@ -140,8 +140,9 @@ def half_rate_verdicts(reference, halved):
     return verdicts
 
 
-def outcome_row(name, rate, x):
-    """One Markdown row of the three-rate table."""
+def outcome_cells(x):
+    """The Markdown cells of one cyclic outcome: N_L, the reversal strains after the onset,
+    [a] with tau there, and the recovery medians with their number of samples."""
     def median(key, scale, fmt):
         value = x["medians"][key]
         return "–" if value is None else format(scale * value, fmt)
@@ -149,9 +150,13 @@ def outcome_row(name, rate, x):
     medians = (f"{median('Z', 1, '.2f')} / {median('P_s', 100, '.0f')} % / "
                f"{median('P_r', 100, '.0f')} % ({x['recovered_samples']})"
                if x["recovered_samples"] else "– (no sample)")
-    return (f"| {name} | {rate:g} | {report.num(x['cycles_to_liquefaction'], '.2f')} | "
-            f"{reversals} | {100 * x['residual_strain']:+.2f} % (τ {x['final_tau'] / 1e3:+.2f} kPa) | "
-            f"{medians} |")
+    return [report.num(x["cycles_to_liquefaction"], ".2f"), reversals,
+            f"{100 * x['residual_strain']:+.2f} % (τ {x['final_tau'] / 1e3:+.2f} kPa)", medians]
+
+
+def outcome_row(name, rate, x):
+    """One Markdown row of the three-rate table."""
+    return "| " + " | ".join([name, f"{rate:g}"] + outcome_cells(x)) + " |"
 
 
 def path_difference(a, ra, b, rb, p0, until):

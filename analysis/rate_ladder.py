@@ -32,11 +32,12 @@ def rate_name(rate):
     return f"{rate:g}".replace(".", "p")
 
 
-def run_names(rates):
+def run_names(rates, prefix="mono_"):
     """(checkpoint name, key) of every run of the ladder: one per rate (fastest first), then
-    the replica of the fastest, as experiments/studies/rate-ladder.json names them."""
-    return [(f"mono_{rate_name(r)}", r) for r in rates] + \
-        [(f"mono_{rate_name(rates[0])}_replica", "replica")]
+    the replica of the fastest, as experiments/studies/rate-ladder.json names them (another
+    prefix: the ladder of dashpot-diagnostics.json)."""
+    return [(f"{prefix}{rate_name(r)}", r) for r in rates] + \
+        [(f"{prefix}{rate_name(rates[0])}_replica", "replica")]
 
 
 # The fidelity criteria's monotonic line: a rate has converged when its step to the next

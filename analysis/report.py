@@ -341,6 +341,13 @@ def write_calibration(w, tables_folder, experiment, specimen):
     else:
         w(f"No rate check for this run (`make rate-check EXP={experiment}` writes one).")
     w("")
+    diagnostics = os.path.join(run_folder, "diagnostics", "diagnostics.md")
+    if os.path.exists(diagnostics):
+        w(f"### What the dashpots and the rate do (`make dashpot-diagnostics EXP={experiment}`)")
+        w("")
+        with open(diagnostics) as f:
+            w(f.read().rstrip())
+        w("")
     for folder, target in (("ladder", "rate-ladder"), ("ladder-recon_a", "rate-ladder-recon")):
         ladder = os.path.join(run_folder, "rate-check", folder, "ladder.md")
         if os.path.exists(ladder):

@@ -79,6 +79,7 @@ dem_analysis_script_test(report_helpers)
 dem_analysis_script_test(seed_spread)
 dem_analysis_script_test(rate_check)
 dem_analysis_script_test(rate_ladder)
+dem_analysis_script_test(dashpot_diagnostics)
 dem_analysis_script_test(experiment_stamps)
 dem_analysis_script_test(sweep)
 # The XDMF sidecar as a real reader (meshio) sees it, against dem-inspect's contact counts. It
