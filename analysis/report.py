@@ -154,6 +154,23 @@ def phases(rows, p0, amplitude, liq):
             "exits": exits, "recovered": recovered}
 
 
+def last_zero_stress_range(strain, zero):
+    """(strain at its first sample, strain at its last) of the last run of consecutive
+    zero-stress samples that ends before the series does (the final unloading to tau = 0 at
+    [a] is no range), or None."""
+    end = len(zero) - 1
+    while end >= 0 and zero[end]:
+        end -= 1  # the run that reaches the last sample: the final unloading
+    while end >= 0 and not zero[end]:
+        end -= 1
+    if end < 0:
+        return None
+    start = end
+    while start > 0 and zero[start - 1]:
+        start -= 1
+    return float(strain[start]), float(strain[end])
+
+
 def monotonic_anisotropy(tables, base, p0):
     """tau at +2 % of positive shear, tau at -2 % of negative shear (or at the ends of the
     stages if they stop short), and A = (tau_pos + tau_neg)/p'0: A < 0 when the negative
@@ -574,6 +591,18 @@ def main():
              ("no sample: τ does not return to half its amplitude" if liq["initial"] is not None
               else "no initial liquefaction")),
             "2.8–2.9 / ≈ 45 % / 75–80 %"))
+        if got_back.any():
+            summary_rows.append((
+                f"the same, medians (the fidelity criteria; {int(np.count_nonzero(got_back))} samples)",
+                f"{np.median(Z[got_back]):.2f} / {100 * np.median(rows['P_s'][got_back]):.0f} % / "
+                f"{100 * np.median(rows['P_r'][got_back]):.0f} %",
+                "2.8–2.9 / ≈ 45 % / 75–80 %"))
+        last_range = last_zero_stress_range(rows["strain_zx"], zero)
+        summary_rows.append((
+            f"the last zero-stress range (\|τ\| < {ZERO_STRESS_RATIO} τ_amp after the onset), "
+            "strain from / to",
+            f"{pct(last_range[0])} to {pct(last_range[1])}" if last_range else "none",
+            "about +3 % to −1 % (Fig. 5)"))
         n_rows = len(rows["tau"])
         before = np.arange(n_rows) < (liq["initial"] if liq["initial"] is not None else n_rows)
         for phase, mask in (("before initial liquefaction", before), ("in the zero-stress phase", zero),

@@ -85,6 +85,17 @@ class ShearAmplitude(unittest.TestCase):
         self.assertAlmostEqual(tables.shear_amplitude(rows), 25.05e3, delta=1.0)
 
 
+class LastZeroStressRange(unittest.TestCase):
+    def test_the_last_range_before_the_final_unloading(self):
+        strain = np.array([0.0, 0.01, 0.02, 0.03, 0.02, 0.0, -0.01, -0.03, -0.05, -0.051])
+        zero = np.array([False, True, True, False, True, True, True, False, False, True])
+        self.assertEqual(report.last_zero_stress_range(strain, zero), (0.02, -0.01))
+
+    def test_no_range(self):
+        self.assertIsNone(report.last_zero_stress_range(np.zeros(4),
+                                                        np.array([False, False, True, True])))
+
+
 class DashpotShare(unittest.TestCase):
     def test_shares_are_ratios_of_sums_over_the_phase(self):
         rows = {"tau": np.array([10.0, -20.0, 30.0, 1.0]), "p": np.array([100.0, 100.0, 50.0, 1.0]),
