@@ -5,7 +5,8 @@ monotonic shear also against the chaos floor, the same shear with a 5 % longer t
 
 `make rate-check EXP=<name>` runs the study experiments/studies/rate-check.json on runs/<name>/
 (dem-cyclic again from consolidated.h5 with cyclic.strain_rate halved and quartered, into
-rate-check/a_half_rate.h5 and a_quarter_rate.h5, and the two monotonic runs below), then this
+rate-check/a_half_rate.h5 and a_quarter_rate.h5, and at its own rate with a 5 % longer time
+step, a_replica.h5, its chaos floor; and the two monotonic runs below), then this
 script, which only reads: dem-series of the checkpoints, then the comparison, written as
 Markdown to rate-check/rate_check.md (which the report includes). Printed and written: per run
 the rate, the largest inertial number, the cycles to initial liquefaction (p' < 0.05 p'0,
@@ -261,6 +262,9 @@ def main():
     quarter = os.path.join(out_dir, "a_quarter_rate.h5")
     if os.path.exists(quarter):
         runs.append(("quarter rate", rate / 4, quarter, "quartered"))
+    replica = os.path.join(out_dir, "a_replica.h5")
+    if os.path.exists(replica):
+        runs.append(("replica, dt × 1.05 (chaos floor)", rate, replica, "replica"))
     csv = {}
     for _, _, checkpoint, name in runs:
         csv[name] = os.path.join(out_dir, f"{name}.series.csv")
@@ -272,17 +276,28 @@ def main():
     rows = {name: segment_rows(csv[name], "cyclic") for _, _, _, name in runs}
     ra, rb = rows["reference"], rows["halved"]
     a, b = describe(ra, p0), describe(rb, p0)
-    liquefied = [x["cycles_to_liquefaction"] for x in (a, b) if x["cycles_to_liquefaction"]]
-    common = min(a["cycles"], b["cycles"])
-    before = min(liquefied + [common])
-    pre = path_difference(a, ra, b, rb, p0, before)
-    whole = path_difference(a, ra, b, rb, p0, common)
+    # The change of the stress path against the experiment's run, for the half-rate run and
+    # for the replica (its chaos floor): (label, window end before liquefaction, common end,
+    # before, whole).
+    path_rows = []
+    for label, name in (("half rate", "halved"), ("replica (chaos floor)", "replica")):
+        if name not in rows:
+            continue
+        x = b if name == "halved" else describe(rows[name], p0)
+        liquefied = [y["cycles_to_liquefaction"] for y in (a, x) if y["cycles_to_liquefaction"]]
+        common = min(a["cycles"], x["cycles"])
+        before = min(liquefied + [common])
+        path_rows.append((label, before, common,
+                          path_difference(a, ra, x, rows[name], p0, before),
+                          path_difference(a, ra, x, rows[name], p0, common)))
 
     lines = [
         f"The cyclic stage run again from `consolidated.h5`: at the experiment's "
         f"cyclic.strain_rate = {rate:g} 1/s (`a.h5`), at {rate / 2:g} 1/s "
         "(`rate-check/a_half_rate.h5`) and, where it was run, at "
-        f"{rate / 4:g} 1/s (`rate-check/a_quarter_rate.h5`; `make rate-check`).",
+        f"{rate / 4:g} 1/s (`rate-check/a_quarter_rate.h5`), and once more at {rate:g} 1/s with "
+        "numerics.dt_factor 5 % larger (`rate-check/a_replica.h5`), a change that should not "
+        "matter: its differences are the chaos floor (`make rate-check`).",
         "",
         "| run | shear rate (1/s) | max inertial number | cycles to initial liquefaction | "
         "residual γ at the end (%) |",
@@ -309,28 +324,36 @@ def main():
     for label, run_rate, _, name in runs:
         lines.append(outcome_row(label, run_rate, outcomes[name]))
     verdicts = half_rate_verdicts(outcomes["reference"], outcomes["halved"])
+    floor = (half_rate_verdicts(outcomes["reference"], outcomes["replica"])
+             if "replica" in outcomes else None)
     lines += [
         "",
         "The half-rate run against the experiment's, line by line (the fidelity criteria; [a] "
-        "depends on how many half-cycles follow the onset and is not held to the experiment's):",
+        "depends on how many half-cycles follow the onset and is not held to the experiment's), "
+        "beside the replica's differences where it was run:",
         "",
-        "| criterion | half rate against experiment rate | holds |",
-        "|---|---|---|",
+        "| criterion | half rate against experiment rate | holds | replica against experiment "
+        "rate |",
+        "|---|---|---|---|",
     ]
-    for criterion, holds, text in verdicts:
+    for i, (criterion, holds, text) in enumerate(verdicts):
         mark = "–" if holds is None else ("yes" if holds else "**no**")
-        lines.append(f"| {criterion} | {text} | {mark} |")
+        lines.append(f"| {criterion} | {text} | {mark} | {floor[i][2] if floor else '–'} |")
     lines += [
         "",
-        "Change of the effective stress path, |Δ|/p′₀ on the clock of cycles:",
+        "Change of the effective stress path against the experiment's run, |Δ|/p′₀ on the "
+        "clock of cycles:",
         "",
-        "| window | p′ RMS | p′ max | τ RMS | τ max |",
-        "|---|---|---|---|---|",
-        f"| before the first liquefaction (0–{before:.2f} cycles) | {pre['p'][0]:.3f} | "
-        f"{pre['p'][1]:.3f} | {pre['tau'][0]:.3f} | {pre['tau'][1]:.3f} |",
-        f"| common range (0–{common:.2f} cycles) | {whole['p'][0]:.3f} | {whole['p'][1]:.3f} | "
-        f"{whole['tau'][0]:.3f} | {whole['tau'][1]:.3f} |",
+        "| run | window | p′ RMS | p′ max | τ RMS | τ max |",
+        "|---|---|---|---|---|---|",
     ]
+    for label, before, common, pre, whole in path_rows:
+        lines += [
+            f"| {label} | before the first liquefaction (0–{before:.2f} cycles) | "
+            f"{pre['p'][0]:.3f} | {pre['p'][1]:.3f} | {pre['tau'][0]:.3f} | {pre['tau'][1]:.3f} |",
+            f"| {label} | common range (0–{common:.2f} cycles) | {whole['p'][0]:.3f} | "
+            f"{whole['p'][1]:.3f} | {whole['tau'][0]:.3f} | {whole['tau'][1]:.3f} |",
+        ]
     lines += monotonic_check(args, out_dir)
     text = "\n".join(lines) + "\n"
     out = os.path.join(out_dir, "rate_check.md")

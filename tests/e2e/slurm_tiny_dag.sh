@@ -188,10 +188,10 @@ done
 echo "rate-ladder and rate-check on tiny, locally and through Slurm: $(seconds "$t0" "$(now)") s"
 [ "$(grep -c 'launch-stage --job-name tiny/rate-check/ladder/' "$work/studies-slurm.log")" -eq 3 ] ||
   fail "expected the ladder's 3 points as Slurm jobs"
-[ "$(grep -c 'launch-stage --job-name tiny/rate-check/[a-z_]* ' "$work/studies-slurm.log")" -eq 4 ] ||
-  fail "expected the rate check's 4 points as Slurm jobs"
+[ "$(grep -c 'launch-stage --job-name tiny/rate-check/[a-z_]* ' "$work/studies-slurm.log")" -eq 5 ] ||
+  fail "expected the rate check's 5 points as Slurm jobs"
 if grep -q 'launch-stage' "$work/studies-local.log"; then fail "LAUNCH=local went through the launcher"; fi
-for folder_points in rate-check:4 rate-check/ladder:3; do
+for folder_points in rate-check:5 rate-check/ladder:3; do
   folder=${folder_points%:*} expected=${folder_points#*:}
   events_of "$work/local/tiny/$folder/events.jsonl" | awk '{print $1, $2}' >"$work/study-local.hashes"
   events_of "$work/slurm/tiny/$folder/events.jsonl" | awk '{print $1, $2}' >"$work/study-slurm.hashes"
