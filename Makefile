@@ -129,8 +129,10 @@ bench-accuracy: build ## run time against error of the shear stages' settings
 STUDY = $(PYTHON) pipeline/make/study.py
 STUDY_ARGS = --experiment $(EXP) --runs $(RUNS) --bin $(BIN) --experiments $(EXPERIMENTS)
 # $(call run_study,study file,more arguments of study.py)
+# The '+' marks the line as a recursive make: the $(MAKE) of an expanded call is not seen as
+# one, and without it the study's make ran its points one at a time (jobserver unavailable).
 define run_study
-	@mk=$$($(STUDY) makefile $(1) $(STUDY_ARGS) $(2)) && \
+	@+mk=$$($(STUDY) makefile $(1) $(STUDY_ARGS) $(2)) && \
 	  needs=$$($(STUDY) needs $(1) $(STUDY_ARGS) $(2)) && \
 	  { [ -z "$$needs" ] || $(MAKE) --no-print-directory EXP=$(EXP) $$needs; } && \
 	  $(MAKE) --no-print-directory -f $$mk study-targets
