@@ -75,6 +75,10 @@ def describe(rows, p0):
 ONSET_TOLERANCE_CYCLES = 1.0
 REVERSAL_TOLERANCE = 0.02
 MEDIAN_TOLERANCES = {"Z": 0.3, "P_s": 0.10, "P_r": 0.10}
+# The monotonic line: a rate has converged when its step to the next slower rate changes the
+# curve by at most 3 % of the peak |tau|, or by at most twice the chaos floor.
+MONOTONIC_STEP_TOLERANCE = 0.03
+MONOTONIC_FLOOR_FACTOR = 2.0
 # A reversal regained the amplitude when |tau| there is at least this share of tau_amp; a
 # reversal the strain cap triggered carries less (tables.shear_amplitude's threshold).
 REGAINED_SHARE = 0.9
@@ -227,6 +231,8 @@ def monotonic_check(args, out_dir):
     half = curve_error(rows["experiment rate"], rows["half rate"])
     floor = curve_error(rows["experiment rate"], rows["replica"])
     verdict = "within" if half["error"] <= floor["error"] else "outside"
+    converged = half["error"] <= max(MONOTONIC_STEP_TOLERANCE,
+                                     MONOTONIC_FLOOR_FACTOR * floor["error"])
     return [
         "",
         f"The monotonic shear after consolidation (`mono_cons_pos.h5`, monotonic.strain_rate = "
@@ -244,7 +250,8 @@ def monotonic_check(args, out_dir):
         f"{floor['p']:.3f} | {floor['error']:.3f} |",
         "",
         f"The monotonic rate's error is {verdict} its floor "
-        f"({half['error']:.3f} against {floor['error']:.3f}).",
+        f"({half['error']:.3f} against {floor['error']:.3f}); by the fidelity criteria (at most "
+        f"{MONOTONIC_STEP_TOLERANCE:g} or {MONOTONIC_FLOOR_FACTOR:g} times the floor) the rate has {'' if converged else 'not '}converged.",
     ]
 
 

@@ -40,11 +40,9 @@ def run_names(rates, prefix="mono_"):
         [(f"{prefix}{rate_name(rates[0])}_replica", "replica")]
 
 
-# The fidelity criteria's monotonic line: a rate has converged when its step to the next
-# slower rate changes the curve by at most 3 % of the peak |tau|, or by at most twice the
-# chaos floor.
-STEP_TOLERANCE = 0.03
-FLOOR_FACTOR = 2.0
+# The fidelity criteria's monotonic line (rate_check.py).
+STEP_TOLERANCE = rate_check.MONOTONIC_STEP_TOLERANCE
+FLOOR_FACTOR = rate_check.MONOTONIC_FLOOR_FACTOR
 
 
 def ladder_folder(start):
