@@ -358,21 +358,19 @@ def write_calibration(w, tables_folder, experiment, specimen):
     else:
         w(f"No rate check for this run (`make rate-check EXP={experiment}` writes one).")
     w("")
-    diagnostics = os.path.join(run_folder, "diagnostics", "diagnostics.md")
-    if os.path.exists(diagnostics):
-        w(f"### What the dashpots and the rate do (`make dashpot-diagnostics EXP={experiment}`)")
-        w("")
-        with open(diagnostics) as f:
-            w(f.read().rstrip())
-        w("")
-    for folder, target in (("ladder", "rate-ladder"), ("ladder-recon_a", "rate-ladder-recon")):
-        ladder = os.path.join(run_folder, "rate-check", folder, "ladder.md")
-        if os.path.exists(ladder):
-            w(f"The rate ladder (`make {target} EXP={experiment}`, `rate-check/{folder}/`):")
+    def include(path, heading):
+        """A side study's Markdown table under its heading, where the run has it."""
+        if os.path.exists(path):
+            w(heading)
             w("")
-            with open(ladder) as f:
+            with open(path) as f:
                 w(f.read().rstrip())
             w("")
+    include(os.path.join(run_folder, "diagnostics", "diagnostics.md"),
+            f"### What the dashpots and the rate do (`make dashpot-diagnostics EXP={experiment}`)")
+    for folder, target in (("ladder", "rate-ladder"), ("ladder-recon_a", "rate-ladder-recon")):
+        include(os.path.join(run_folder, "rate-check", folder, "ladder.md"),
+                f"The rate ladder (`make {target} EXP={experiment}`, `rate-check/{folder}/`):")
 
 
 def density_range_row(path, e0):
