@@ -79,6 +79,13 @@ MEDIAN_TOLERANCES = {"Z": 0.3, "P_s": 0.10, "P_r": 0.10}
 # curve by at most 3 % of the peak |tau|, or by at most twice the chaos floor.
 MONOTONIC_STEP_TOLERANCE = 0.03
 MONOTONIC_FLOOR_FACTOR = 2.0
+
+
+def monotonic_converged(error, floor):
+    """The monotonic line of the fidelity criteria for one step down the rates."""
+    return error <= max(MONOTONIC_STEP_TOLERANCE, MONOTONIC_FLOOR_FACTOR * floor)
+
+
 # A reversal regained the amplitude when |tau| there is at least this share of tau_amp; a
 # reversal the strain cap triggered carries less (tables.shear_amplitude's threshold).
 REGAINED_SHARE = 0.9
@@ -231,8 +238,7 @@ def monotonic_check(args, out_dir):
     half = curve_error(rows["experiment rate"], rows["half rate"])
     floor = curve_error(rows["experiment rate"], rows["replica"])
     verdict = "within" if half["error"] <= floor["error"] else "outside"
-    converged = half["error"] <= max(MONOTONIC_STEP_TOLERANCE,
-                                     MONOTONIC_FLOOR_FACTOR * floor["error"])
+    converged = monotonic_converged(half["error"], floor["error"])
     return [
         "",
         f"The monotonic shear after consolidation (`mono_cons_pos.h5`, monotonic.strain_rate = "
@@ -251,7 +257,8 @@ def monotonic_check(args, out_dir):
         "",
         f"The monotonic rate's error is {verdict} its floor "
         f"({half['error']:.3f} against {floor['error']:.3f}); by the fidelity criteria (at most "
-        f"{MONOTONIC_STEP_TOLERANCE:g} or {MONOTONIC_FLOOR_FACTOR:g} times the floor) the rate has {'' if converged else 'not '}converged.",
+        f"{MONOTONIC_STEP_TOLERANCE:g} or {MONOTONIC_FLOOR_FACTOR:g} times the floor) the rate "
+        f"has {'' if converged else 'not '}converged.",
     ]
 
 
@@ -290,7 +297,7 @@ def main():
     for label, name in (("half rate", "halved"), ("replica (chaos floor)", "replica")):
         if name not in rows:
             continue
-        x = b if name == "halved" else describe(rows[name], p0)
+        x = describe(rows[name], p0)
         liquefied = [y["cycles_to_liquefaction"] for y in (a, x) if y["cycles_to_liquefaction"]]
         common = min(a["cycles"], x["cycles"])
         before = min(liquefied + [common])

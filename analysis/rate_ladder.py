@@ -40,11 +40,6 @@ def run_names(rates, prefix="mono_"):
         [(f"{prefix}{rate_name(rates[0])}_replica", "replica")]
 
 
-# The fidelity criteria's monotonic line (rate_check.py).
-STEP_TOLERANCE = rate_check.MONOTONIC_STEP_TOLERANCE
-FLOOR_FACTOR = rate_check.MONOTONIC_FLOOR_FACTOR
-
-
 def ladder_folder(start):
     """The ladder's folder under the run folder: rate-check/ladder from consolidated.h5, else
     rate-check/ladder-<start> (experiments/studies/rate-ladder-recon.json: from recon_a)."""
@@ -71,7 +66,7 @@ def ladder_rows(rates, curves, costs):
             error = rate_check.curve_error(curves[rates[i + 1]], c)["error"]
             row["error_vs_slower"] = error
             row["within_floor"] = error <= floor
-            row["converged"] = error <= max(STEP_TOLERANCE, FLOOR_FACTOR * floor)
+            row["converged"] = rate_check.monotonic_converged(error, floor)
         rows.append(row)
     return rows
 
@@ -90,7 +85,8 @@ def markdown(rows, strain, source):
         "(RMS of the τ and p′ differences on a strain grid over the slower run's peak |τ|, the "
         "larger of the two), and the fastest with a replica at numerics.dt_factor × 1.05 "
         f"(the chaos floor: {rows[0]['floor']:.3f}). A rate has converged where its error is at "
-        f"most {STEP_TOLERANCE:g} or at most {FLOOR_FACTOR:g} times the floor.",
+        f"most {rate_check.MONOTONIC_STEP_TOLERANCE:g} or at most "
+        f"{rate_check.MONOTONIC_FLOOR_FACTOR:g} times the floor.",
         "",
         "| rate (1/s) | steps | stage time (s) | max inertial number | p′ at the end (kPa) | "
         "τ at the end (kPa) | error against the next slower rate | within the floor | "

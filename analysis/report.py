@@ -589,15 +589,9 @@ def main():
              ("no sample: τ does not return to half its amplitude" if liq["initial"] is not None
               else "no initial liquefaction")),
             "2.8–2.9 / ≈ 45 % / 75–80 %"))
-        if got_back.any():
-            summary_rows.append((
-                f"the same, medians (the fidelity criteria; {int(np.count_nonzero(got_back))} samples)",
-                f"{np.median(Z[got_back]):.2f} / {100 * np.median(rows['P_s'][got_back]):.0f} % / "
-                f"{100 * np.median(rows['P_r'][got_back]):.0f} %",
-                "2.8–2.9 / ≈ 45 % / 75–80 %"))
         last_range = last_zero_stress_range(rows["strain_zx"], zero)
         summary_rows.append((
-            f"the last zero-stress range (\|τ\| < {ZERO_STRESS_RATIO} τ_amp after the onset), "
+            f"the last zero-stress range (\\|τ\\| < {ZERO_STRESS_RATIO} τ_amp after the onset), "
             "strain from / to",
             f"{pct(last_range[0])} to {pct(last_range[1])}" if last_range else "none",
             "about +3 % to −1 % (Fig. 5)"))
