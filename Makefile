@@ -19,7 +19,7 @@ $(error LAUNCH must be local or slurm, not '$(LAUNCH)')
 endif
 
 .PHONY: all help deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds timeline \
-  rate-check rate-ladder rate-ladder-recon dashpot-diagnostics liquefaction-check recovery-check clean format quick paper paper-lab-void-ratio run-experiment docs-reference sweep \
+  rate-check rate-ladder dashpot-diagnostics liquefaction-check recovery-check clean format quick paper paper-lab-void-ratio run-experiment docs-reference sweep \
   calibrate modulus-curve modulus-curve-only density-range bench-states
 
 all: quick ## the default: install missing packages, build, run the quick study with figures
@@ -146,20 +146,25 @@ rate-check: build ## EXP's cyclic and monotonic stages again at half the rate, a
 	$(PYTHON) analysis/rate_check.py --run $(RUNS)/$(EXP) --config $(EXPERIMENTS)/$(EXP).json \
 	  --bin $(BIN)
 
-# The monotonic shear after consolidation at each rate of RATES (1/s) to LADDER_STRAIN: each
-# rate against the next slower one and the fastest against its chaos floor
-# (runs/<exp>/rate-check/ladder/ladder.md, in the report). One thread per point, so make -j2
-# runs two side by side; paper scale, default ladder: about 25 min on 2 cores. LADDER_RUN names
-# another folder with a consolidated.h5, such as a sweep point's (runs/quick-widening/walls_true),
-# sheared with EXP's settings.
+# A monotonic shear at each rate of RATES (1/s) to LADDER_STRAIN: each rate against the next
+# slower one and the fastest against its chaos floor
+# (runs/<exp>/rate-check/ladder-<LADDER_FROM>-<LADDER_SENSE>/ladder.md, in the report). It
+# starts from LADDER_FROM (consolidated: the shear after consolidation; recon_a, or any other
+# recon_<state>: after reconsolidation) and shears in LADDER_SENSE (pos or neg). One thread per
+# point, so make -j2 runs two side by side; paper scale, default ladder: about 25 min on 2 cores.
+# LADDER_RUN names another folder with that checkpoint, such as a sweep point's
+# (runs/quick-widening/walls_true), sheared with EXP's settings.
 RATES ?= 10 5 2 1
 LADDER_STRAIN ?= 0.05
 LADDER_RUN ?= $(RUNS)/$(EXP)
-rate-ladder: build ## EXP's monotonic shear at RATES (1/s) to LADDER_STRAIN: the converged rate, its cost
+LADDER_FROM ?= consolidated
+LADDER_SENSE ?= pos
+rate-ladder: build ## EXP's monotonic shear from LADDER_FROM in LADDER_SENSE at RATES (1/s) to LADDER_STRAIN: the converged rate, its cost
 	$(call run_study,experiments/studies/rate-ladder.json,--run $(LADDER_RUN) \
-	  --var "rates=$(RATES)" --var strain=$(LADDER_STRAIN))
+	  --var "rates=$(RATES)" --var strain=$(LADDER_STRAIN) --var start=$(LADDER_FROM) \
+	  --var sense=$(LADDER_SENSE))
 	$(PYTHON) analysis/rate_ladder.py --run $(LADDER_RUN) --bin $(BIN) --rates "$(RATES)" \
-	  --strain $(LADDER_STRAIN)
+	  --strain $(LADDER_STRAIN) --from $(LADDER_FROM) --sense $(LADDER_SENSE)
 
 # What gives the paper's loops at e0 = 0.743 (EXP=paper-lab-void-ratio): the cyclic stage with
 # the shear dashpot off while sliding, with beta 0.1 and at 20 1/s, and the monotonic ladder at
@@ -168,14 +173,6 @@ rate-ladder: build ## EXP's monotonic shear at RATES (1/s) to LADDER_STRAIN: the
 dashpot-diagnostics: build ## EXP's cyclic stage and rate ladder with dashpot_mode 2, beta 0.1 and at 20 1/s
 	$(call run_study,experiments/studies/dashpot-diagnostics.json,--var "rates=$(RATES)")
 	$(PYTHON) analysis/dashpot_diagnostics.py --run $(RUNS)/$(EXP) --bin $(BIN) --rates "$(RATES)"
-
-# The same ladder from the reconsolidation of [a] (recon_a.h5): the monotonic shear after
-# reconsolidation, the other monotonic kind of the DAG (runs/<exp>/rate-check/ladder-recon_a/).
-rate-ladder-recon: build ## EXP's monotonic shear after reconsolidation (recon_a) at RATES (1/s) to LADDER_STRAIN
-	$(call run_study,experiments/studies/rate-ladder-recon.json,--run $(LADDER_RUN) \
-	  --var "rates=$(RATES)" --var strain=$(LADDER_STRAIN))
-	$(PYTHON) analysis/rate_ladder.py --run $(LADDER_RUN) --bin $(BIN) --rates "$(RATES)" \
-	  --strain $(LADDER_STRAIN) --from recon_a
 
 # The cyclic stage from the same consolidated state continued until initial liquefaction (at
 # most LIQ_CYCLES cycles), for a specimen that does not liquefy within cyclic.cycles: its event

@@ -9,7 +9,7 @@ slides (material.dashpot_mode 2, into diagnostics/a_dashpot_mode_2.h5), with
 beta_n = beta_s = 0.1 (a_beta_0p1.h5) and at 20 1/s (a_rate_20.h5), and the monotonic shear
 with dashpot_mode 2 at each rate of RATES to 5 % with a replica of the fastest (its chaos
 floor). This script only reads them, beside the experiment's own a.h5 and, where it was run,
-its own rate ladder (rate-check/ladder/ladder.csv, make rate-ladder). Written to
+its own rate ladder (rate-check/ladder-consolidated-pos/ladder.csv, make rate-ladder). Written to
 diagnostics/diagnostics.md (the report includes it):
   per cyclic run: N_L, the reversal strains after the onset that regained tau_amp, the
   half-cycles the strain cap ended after the onset, [a], the recovery medians of Z, P_s and
@@ -96,7 +96,7 @@ def cyclic_lines(args, out_dir):
 
 def own_ladder_errors(run):
     """rate (1/s) -> error against the next slower rate of the experiment's own ladder."""
-    path = os.path.join(run, "rate-check", "ladder", "ladder.csv")
+    path = os.path.join(run, rate_ladder.ladder_folder("consolidated"), "ladder.csv")
     if not os.path.exists(path):
         return {}
     with open(path, newline="", encoding="utf-8") as f:

@@ -32,6 +32,9 @@ import shutil
 import sys
 import tempfile
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import tables as tb  # noqa: E402
+
 
 # What a publication consists of; everything else in --out belongs to someone else.
 OWN = {"report.md", "figures", "series", "fabric", "events.jsonl", "hashes.txt", "stages.csv",
@@ -156,13 +159,11 @@ def main():
         # The side checks beside the DAG (make rate-check, make liquefaction-check): their
         # event records, the rate check's comparison and the half-rate stage's own series, so
         # their numbers in the report can be checked too.
-        for check, files in (("rate-check", ("events.jsonl", "rate_check.md")),
-                             (os.path.join("rate-check", "ladder"),
-                              ("events.jsonl", "ladder.md", "ladder.csv")),
-                             (os.path.join("rate-check", "ladder-recon_a"),
-                              ("events.jsonl", "ladder.md", "ladder.csv")),
-                             ("liquefaction-check", ("events.jsonl",)),
-                             ("diagnostics", ("events.jsonl", "diagnostics.md"))):
+        ladders = [(folder, ("events.jsonl", "ladder.md", "ladder.csv"))
+                   for folder in tb.ladder_folders(run)]
+        for check, files in ([("rate-check", ("events.jsonl", "rate_check.md"))] + ladders +
+                             [("liquefaction-check", ("events.jsonl",)),
+                              ("diagnostics", ("events.jsonl", "diagnostics.md"))]):
             for name in files:
                 source = os.path.join(run, check, name)
                 if os.path.exists(source):

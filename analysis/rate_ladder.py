@@ -6,7 +6,9 @@ experiment's consolidated specimen (runs/<name>/consolidated.h5) sheared monoton
 positive direction to a common strain (LADDER_STRAIN, default 5 %) at each rate of a ladder
 (RATES, default 10 5 2 1 1/s), and once more at the fastest rate with numerics.dt_factor 5 %
 larger, a change that should not matter: its difference is the chaos floor. Each point is a make
-target (runs/<name>/rate-check/ladder/mono_<rate>.h5), one thread each. This script then only
+target (runs/<name>/rate-check/ladder-consolidated-pos/mono_<rate>.h5), one thread each;
+LADDER_FROM and LADDER_SENSE start it from another checkpoint of the run folder (recon_a: the
+shear after reconsolidation) or shear it the other way (neg). This script then only
 reads them. Each rate is compared
 with the next slower one on a strain grid (rate_check.curve_error: RMS of the tau and p'
 differences over the slower run's peak |tau|, the larger of the two). A rate is converged as far
@@ -26,6 +28,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import rate_check  # noqa: E402
 import report  # noqa: E402
+import tables as tb  # noqa: E402
 
 
 def rate_name(rate):
@@ -40,10 +43,12 @@ def run_names(rates, prefix="mono_"):
         [(f"{prefix}{rate_name(rates[0])}_replica", "replica")]
 
 
-def ladder_folder(start):
-    """The ladder's folder under the run folder: rate-check/ladder from consolidated.h5, else
-    rate-check/ladder-<start> (experiments/studies/rate-ladder-recon.json: from recon_a)."""
-    return os.path.join("rate-check", "ladder" if start == "consolidated" else "ladder-" + start)
+SENSES = ("pos", "neg")
+
+
+def ladder_folder(start, sense="pos"):
+    """The ladder's folder under the run folder (tables.ladder_folder)."""
+    return tb.ladder_folder(start, sense)
 
 
 def ladder_rows(rates, curves, costs):
@@ -77,10 +82,11 @@ def other_strains(rows, strain, tolerance=2e-3):
     return [r["rate_per_s"] for r in rows if abs(r["strain_end"] - strain) > tolerance]
 
 
-def markdown(rows, strain, source):
+def markdown(rows, strain, source, sense="pos"):
     after = "reconsolidation" if "recon" in os.path.basename(source) else "consolidation"
     lines = [
-        f"The monotonic shear after {after} (`{source}`) to γ = {100 * strain:g} % at each "
+        f"The monotonic shear after {after} (`{source}`) to γ = {'+' if sense == 'pos' else '−'}"
+        f"{100 * strain:g} % at each "
         "rate of the ladder, one thread per run; each rate compared with the next slower one "
         "(RMS of the τ and p′ differences on a strain grid over the slower run's peak |τ|, the "
         "larger of the two), and the fastest with a replica at numerics.dt_factor × 1.05 "
@@ -128,7 +134,9 @@ def main():
     ap.add_argument("--strain", type=float, default=0.05, help="common strain (default 0.05)")
     ap.add_argument("--from", dest="start", default="consolidated",
                     help="the run folder's checkpoint the ladder starts from (default "
-                    "consolidated; recon_a: the ladder of make rate-ladder-recon)")
+                    "consolidated; recon_a: after the reconsolidation of [a]), make's LADDER_FROM")
+    ap.add_argument("--sense", choices=SENSES, default="pos",
+                    help="the shear's direction (default pos), make's LADDER_SENSE")
     args = ap.parse_args()
 
     try:
@@ -138,13 +146,13 @@ def main():
     if len(rates) < 2 or rates[-1] <= 0 or not 0 < args.strain <= 0.5:
         raise SystemExit("rate_ladder: needs at least two positive rates and 0 < --strain <= 0.5")
     source = os.path.join(args.run, args.start + ".h5")
-    out_dir = os.path.join(args.run, ladder_folder(args.start))
+    out_dir = os.path.join(args.run, ladder_folder(args.start, args.sense))
     names = run_names(rates)
     missing = [n for n, _ in names if not os.path.exists(os.path.join(out_dir, n + ".h5"))]
     if missing:
         raise SystemExit(f"rate_ladder: {', '.join(missing)} missing in {out_dir}: run make "
-                         "rate-ladder (rate-ladder-recon), which runs the study "
-                         "experiments/studies/rate-ladder.json (rate-ladder-recon.json) first")
+                         f"rate-ladder LADDER_FROM={args.start} LADDER_SENSE={args.sense}, which "
+                         "runs the study experiments/studies/rate-ladder.json, first")
 
     curves, costs = {}, {}
     for name, key in names:
@@ -163,7 +171,7 @@ def main():
         raise SystemExit(f"rate_ladder: the runs at {', '.join(f'{r:g}' for r in stale)} 1/s in "
                          f"{out_dir} end away from --strain {args.strain:g}: remove them, or "
                          "ask for the strain they were made with")
-    text = markdown(rows, args.strain, os.path.relpath(source, args.run))
+    text = markdown(rows, args.strain, os.path.relpath(source, args.run), args.sense)
     write_atomically(os.path.join(out_dir, "ladder.md"), text)
     with open(os.path.join(out_dir, "ladder.csv.tmp"), "w", newline="", encoding="utf-8") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))

@@ -319,8 +319,7 @@ def write_calibration(w, tables_folder, experiment, specimen):
     """The calibration section: the contact law and generation settings the run used (from its
     parameter stamps, runs/<exp>/params/), the experiment's calibration notes
     (experiments/<exp>.calibration.md), the rate check (rate-check/rate_check.md) and the rate
-    ladders after consolidation and after reconsolidation (rate-check/ladder/ladder.md,
-    rate-check/ladder-recon_a/ladder.md)."""
+    ladders (rate-check/ladder-<start>-<sense>/ladder.md, the one after consolidation first)."""
     run_folder = os.path.dirname(os.path.abspath(tables_folder))
     stamp = os.path.join(run_folder, "params", "specimen.json")
     w("## Calibration (paper §2.3)")
@@ -368,9 +367,11 @@ def write_calibration(w, tables_folder, experiment, specimen):
             w("")
     include(os.path.join(run_folder, "diagnostics", "diagnostics.md"),
             f"### What the dashpots and the rate do (`make dashpot-diagnostics EXP={experiment}`)")
-    for folder, target in (("ladder", "rate-ladder"), ("ladder-recon_a", "rate-ladder-recon")):
-        include(os.path.join(run_folder, "rate-check", folder, "ladder.md"),
-                f"The rate ladder (`make {target} EXP={experiment}`, `rate-check/{folder}/`):")
+    for folder in tb.ladder_folders(run_folder):
+        start, sense = tb.ladder_start_and_sense(folder)
+        include(os.path.join(run_folder, folder, "ladder.md"),
+                f"The rate ladder (`make rate-ladder EXP={experiment} LADDER_FROM={start} "
+                f"LADDER_SENSE={sense}`, `{folder}/`):")
 
 
 def density_range_row(path, e0):
@@ -561,7 +562,6 @@ def main():
             f"recorded half_cycles_to_initial_liquefaction = {stage_liq} (−1: never).")
 
         ph = phases(rows, p0, amplitude, liq)
-        micro = ph
         Z, Zm = rows["coordination"], rows["mechanical_coordination"]
         zero, rec = ph["zero"], ph["recovery"]
         summary_rows.append(("P_s in the zero-stress phase", span(rows["P_s"][zero], 100, ".0f", " %"),

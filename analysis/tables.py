@@ -207,3 +207,28 @@ def value_at_strain(strain, values, target):
             w = (goal - s[k - 1]) / span if span > 0 else 1.0
             return float(values[k - 1] + w * (values[k] - values[k - 1]))
     return None
+
+
+def ladder_folder(start, sense="pos"):
+    """A rate ladder's folder under the run folder, as experiments/studies/rate-ladder.json names
+    it: rate-check/ladder-<start>-<sense> (start: the checkpoint it shears, such as consolidated
+    or recon_a; sense: pos or neg)."""
+    return os.path.join("rate-check", f"ladder-{start}-{sense}")
+
+
+def ladder_start_and_sense(folder):
+    """(start, sense) of a folder that ladder_folder named."""
+    start, _, sense = os.path.basename(folder.rstrip("/"))[len("ladder-"):].rpartition("-")
+    return start, sense
+
+
+def ladder_folders(run):
+    """The rate ladders measured in a run folder (relative paths), the shear after consolidation
+    first, then the others by name."""
+    root = os.path.join(run, "rate-check")
+    if not os.path.isdir(root):
+        return []
+    names = [n for n in os.listdir(root) if n.startswith("ladder-") and n.rpartition("-")[2]
+             in ("pos", "neg") and os.path.isdir(os.path.join(root, n))]
+    names.sort(key=lambda n: (not n.startswith("ladder-consolidated-"), n))
+    return [os.path.join("rate-check", n) for n in names]

@@ -26,11 +26,13 @@ A side study (experiments/studies/) runs named points, each one stage from a che
 experiment's run folder or from another point, into one folder:
     {
       "description": "...",
-      "from": "consolidated",                 the run folder's checkpoint every point starts from
+      "from": "$start",                       the run folder's checkpoint every point starts from
       "needs": ["a"],                         more run-folder checkpoints its analysis reads
-      "folder": "rate-check/ladder",          under RUNS/<experiment>/ ("{experiment}-x": RUNS/)
-      "variables": {"rates": {"default": [10, 5], "order": "descending"}},   set by --var
-      "stage": {"run": "monotonic", "direction": "+"},   cyclic | monotonic | travel | experiment
+      "folder": "rate-check/ladder-{start}",  under RUNS/<experiment>/ ("{experiment}-x": RUNS/)
+      "variables": {"rates": {"default": [10, 5], "order": "descending"},   set by --var
+                    "start": {"default": "consolidated"},          a string variable
+                    "sense": {"default": "pos", "choices": ["pos", "neg"]}},
+      "stage": {"run": "monotonic", "direction": "$sense"},   cyclic | monotonic | travel | experiment
       "set": {"numerics.threads": 1},         overrides of every point; "$rates" is a variable
       "points": [{"name": "mono_{rate}", "each": {"rate": "$rates"},
                   "set": {"monotonic.strain_rate": "$rate"},
@@ -330,6 +332,12 @@ def study_variables(study, path, given):
                 raise SweepError(f"variable '{name}' must be positive, got {value}")
         elif spec.get("positive") and not value > 0:
             raise SweepError(f"variable '{name}' must be positive, got {value}")
+        if "choices" in spec and value not in spec["choices"]:
+            raise SweepError(f"variable '{name}' must be one of "
+                             f"{', '.join(map(str, spec['choices']))}, got '{value}'")
+        if isinstance(value, str):
+            values[name] = value
+            continue
         if "max" in spec and not isinstance(value, list) and value > spec["max"]:
             raise SweepError(f"variable '{name}' must be at most {spec['max']}, got {value}")
         values[name] = value
@@ -436,13 +444,18 @@ def load_study(path, experiment, runs, bin_dir, experiments, given=None, run=Non
     config = os.path.join(experiments, experiment + ".json")
     resolved = resolve_experiment(config, bin_dir)
     run = run or os.path.join(runs, experiment)
-    folder = os.path.join(runs, raw["folder"].format(experiment=experiment)) \
-        if "{experiment}" in raw["folder"] else os.path.join(run, raw["folder"])
+    # "{experiment}" puts the folder under RUNS/; other "{name}"s are the study's variables.
+    folder_name = substitute_name(raw["folder"], {**values, "experiment": experiment}, path)
+    folder = os.path.join(runs, folder_name) if "{experiment}" in raw["folder"] \
+        else os.path.join(run, folder_name)
     study = {"name": os.path.splitext(os.path.basename(path))[0], "experiment": experiment,
              "config": config, "run": run, "folder": folder, "resolved": resolved,
              "variables": values, "description": raw.get("description", "")}
     default_stage = raw.get("stage")
-    default_from = raw.get("from", "consolidated")
+    default_from = substitute(raw.get("from", "consolidated"), values, path)
+    if not isinstance(default_from, str) or not default_from or "/" in default_from:
+        raise SweepError(f"{path}: 'from' must name a checkpoint of the run folder, got "
+                         f"'{default_from}'")
     common = substitute(raw.get("set", {}), values, path)
     entries = raw.get("points")
     if not isinstance(entries, list) or not entries:
@@ -519,9 +532,11 @@ def stage_words(stage):
     """The stage arguments of a point's stage object."""
     kind = stage["run"]
     if kind == "monotonic":
-        direction = stage.get("direction", "+")
+        # pos and neg as in the DAG's checkpoint names (mono_a_pos), for folder names.
+        direction = {"pos": "+", "neg": "-"}.get(stage.get("direction", "+"),
+                                                 stage.get("direction"))
         if direction not in ("+", "-"):
-            raise SweepError("a monotonic stage's 'direction' must be + or -")
+            raise SweepError("a monotonic stage's 'direction' must be +, -, pos or neg")
         return ["--monotonic", direction]
     if kind == "travel":
         return ["--travel", value_text(float(stage["travel"]))]

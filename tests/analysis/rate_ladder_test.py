@@ -2,12 +2,14 @@
 next slower one and the verdict against the chaos floor (run by CTest with Debian's python3)."""
 import os
 import sys
+import tempfile
 import unittest
 
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "analysis"))
 import rate_ladder  # noqa: E402
+import tables as tb  # noqa: E402
 
 
 def curve(p_offset):
@@ -60,11 +62,20 @@ class RateLadder(unittest.TestCase):
         rows = rate_ladder.ladder_rows(rates, curves, costs)
         self.assertEqual([r["converged"] for r in rows], [True, True, None])
 
-    def test_the_ladder_after_reconsolidation_has_its_own_folder(self):
+    def test_each_start_and_direction_has_its_own_folder(self):
         self.assertEqual(rate_ladder.ladder_folder("consolidated"),
-                         os.path.join("rate-check", "ladder"))
-        self.assertEqual(rate_ladder.ladder_folder("recon_a"),
-                         os.path.join("rate-check", "ladder-recon_a"))
+                         os.path.join("rate-check", "ladder-consolidated-pos"))
+        self.assertEqual(rate_ladder.ladder_folder("recon_a", "neg"),
+                         os.path.join("rate-check", "ladder-recon_a-neg"))
+        self.assertEqual(tb.ladder_start_and_sense("rate-check/ladder-recon_a-neg"),
+                         ("recon_a", "neg"))
+        with tempfile.TemporaryDirectory() as run:
+            for name in ("ladder-recon_a-neg", "ladder-consolidated-pos", "ladder-recon_a-pos",
+                         "other"):
+                os.makedirs(os.path.join(run, "rate-check", name))
+            self.assertEqual(tb.ladder_folders(run), [
+                os.path.join("rate-check", n) for n in
+                ("ladder-consolidated-pos", "ladder-recon_a-neg", "ladder-recon_a-pos")])
         self.assertIn("after reconsolidation", rate_ladder.markdown(
             [{"rate_per_s": 10.0, "steps": 1, "stage_s": 1.0, "max_inertial_number": 1e-4,
               "p_end_kPa": 1.0, "tau_end_kPa": 1.0, "error_vs_slower": None, "floor": 0.01,

@@ -63,9 +63,21 @@ class SideStudies(unittest.TestCase):
         self.assertEqual(overrides["mono_10_replica"]["numerics.dt_factor"],
                          self.tiny["numerics"]["dt_factor"] * 1.05)
         self.assertNotIn("numerics.dt_factor", overrides["mono_10"])
-        folder = os.path.join(self.runs, "tiny", "rate-check", "ladder")
+        folder = os.path.join(self.runs, "tiny", "rate-check", "ladder-consolidated-pos")
         self.assertEqual(ladder["folder"], folder)
         self.assertEqual(ladder["needs"], [os.path.join(self.runs, "tiny", "consolidated.h5")])
+        self.assertTrue(all(p["stage"]["direction"] == "pos" for p in ladder["points"]))
+
+    def test_a_ladder_starts_from_any_checkpoint_in_either_direction(self):
+        ladder = self.load("rate-ladder", {"rates": "10 5", "start": "recon_a", "sense": "neg"})
+        self.assertEqual(ladder["folder"],
+                         os.path.join(self.runs, "tiny", "rate-check", "ladder-recon_a-neg"))
+        self.assertEqual(ladder["needs"], [os.path.join(self.runs, "tiny", "recon_a.h5")])
+        self.assertEqual(study.stage_words(ladder["points"][0]["stage"]), ["--monotonic", "-"])
+        with self.assertRaisesRegex(study.SweepError, "variable 'sense' must be one of pos, neg"):
+            self.load("rate-ladder", {"sense": "up"})
+        with self.assertRaisesRegex(study.SweepError, "'from' must name a checkpoint"):
+            self.load("rate-ladder", {"start": "../elsewhere/recon_a"})
 
     def test_each_point_is_a_target_with_its_stamp_and_runs_as_a_slurm_job(self):
         ladder = self.load("rate-ladder", {"rates": "10 1"})
@@ -90,8 +102,9 @@ class SideStudies(unittest.TestCase):
             self.assertEqual(command, local_line)
             self.assertEqual(prefix.split()[:2], [launcher, "--job-name"])
             names.append(prefix.split()[2])
-        self.assertEqual(names, ["tiny/rate-check/ladder/mono_10_replica",
-                                 "tiny/rate-check/ladder/mono_1", "tiny/rate-check/ladder/mono_10"])
+        folder_name = "tiny/rate-check/ladder-consolidated-pos"
+        self.assertEqual(names, [f"{folder_name}/mono_10_replica", f"{folder_name}/mono_1",
+                                 f"{folder_name}/mono_10"])
         # A stamp is rewritten only when what the point depends on changes.
         stamp_path = os.path.join(folder, "mono_1.overrides.json")
         os.utime(stamp_path, (1, 1))

@@ -186,12 +186,12 @@ for where in local slurm; do
     { cat "$work/studies-$where.log"; fail "rate-ladder and rate-check ($where) failed"; }
 done
 echo "rate-ladder and rate-check on tiny, locally and through Slurm: $(seconds "$t0" "$(now)") s"
-[ "$(grep -c 'launch-stage --job-name tiny/rate-check/ladder/' "$work/studies-slurm.log")" -eq 3 ] ||
+[ "$(grep -c 'launch-stage --job-name tiny/rate-check/ladder-consolidated-pos/' "$work/studies-slurm.log")" -eq 3 ] ||
   fail "expected the ladder's 3 points as Slurm jobs"
 [ "$(grep -c 'launch-stage --job-name tiny/rate-check/[a-z_]* ' "$work/studies-slurm.log")" -eq 5 ] ||
   fail "expected the rate check's 5 points as Slurm jobs"
 if grep -q 'launch-stage' "$work/studies-local.log"; then fail "LAUNCH=local went through the launcher"; fi
-for folder_points in rate-check:5 rate-check/ladder:3; do
+for folder_points in rate-check:5 rate-check/ladder-consolidated-pos:3; do
   folder=${folder_points%:*} expected=${folder_points#*:}
   events_of "$work/local/tiny/$folder/events.jsonl" | awk '{print $1, $2}' >"$work/study-local.hashes"
   events_of "$work/slurm/tiny/$folder/events.jsonl" | awk '{print $1, $2}' >"$work/study-slurm.hashes"
@@ -202,8 +202,8 @@ for folder_points in rate-check:5 rate-check/ladder:3; do
     fail "$folder: a point's event names no Slurm job"
   fi
 done
-diff <(ladder_table "$work/local/tiny/rate-check/ladder/ladder.csv") \
-  <(ladder_table "$work/slurm/tiny/rate-check/ladder/ladder.csv") >&2 ||
+diff <(ladder_table "$work/local/tiny/rate-check/ladder-consolidated-pos/ladder.csv") \
+  <(ladder_table "$work/slurm/tiny/rate-check/ladder-consolidated-pos/ladder.csv") >&2 ||
   fail "ladder.csv through Slurm differs from the local one"
 diff "$work/local/tiny/rate-check/rate_check.md" "$work/slurm/tiny/rate-check/rate_check.md" >&2 ||
   fail "rate_check.md through Slurm differs from the local one"

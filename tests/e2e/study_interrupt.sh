@@ -33,9 +33,9 @@ state_hash() {
   "$bin/dem-inspect" "$1" --json | "$python" -c 'import json,sys; print(json.load(sys.stdin)["state_hash"])'
 }
 points="mono_10 mono_1 mono_10_replica"
-hashes_of() { for p in $points; do echo "$p $(state_hash "$1/tiny/rate-check/ladder/$p.h5")"; done; }
+hashes_of() { for p in $points; do echo "$p $(state_hash "$1/tiny/rate-check/ladder-consolidated-pos/$p.h5")"; done; }
 # ladder.csv without its stage_s column (wall time differs from run to run).
-table_of() { "$python" "$src/tests/e2e/ladder_table.py" "$1/tiny/rate-check/ladder/ladder.csv"; }
+table_of() { "$python" "$src/tests/e2e/ladder_table.py" "$1/tiny/rate-check/ladder-consolidated-pos/ladder.csv"; }
 ok_events() {  # the successful events of one point
   grep -c "\"output\":\"$1\".*\"status\":\"ok\"\|\"status\":\"ok\".*\"output\":\"$1\"" \
     "$2/events.jsonl" || true
@@ -48,7 +48,7 @@ table_of "$work/clean" >"$work/clean.table"
 # The interrupted run starts from the same consolidated state (copied with its times and its
 # stamps, so make takes the DAG as up to date).
 killed=$work/killed
-folder=$killed/tiny/rate-check/ladder
+folder=$killed/tiny/rate-check/ladder-consolidated-pos
 mkdir -p "$killed/tiny"
 cp -a "$work/clean/tiny/params" "$work/clean/tiny/dag.mk" "$killed/tiny/"
 for f in specimen consolidated; do cp -a "$work/clean/tiny/$f.h5" "$work/clean/tiny/$f.xmf" "$killed/tiny/"; done
