@@ -78,6 +78,11 @@ def findings_metrics(tables):
             float(np.max(np.abs(rows["tau"][after]))) * report.KPA if after is not None else None,
             ".1f")
         zero, back = ph["zero"], ph["recovered"]
+        if initial is None:
+            # The findings' phases come after initial liquefaction; report.phases falls back on
+            # the last two cycles, whose |tau| < 0.1 tau_amp samples are reversals, not a phase.
+            zero = np.zeros_like(zero)
+            ph = {**ph, "entries": [], "exits": []}
         add(3, "P_s, zero-stress phase, median (%)", median_or_none(rows["P_s"][zero] * 100), ".0f")
         add(3, "P_r, zero-stress phase, median (%)", median_or_none(rows["P_r"][zero] * 100), ".0f")
         add(3, "samples with \\|τ\\| ≥ 0.5 τ_amp after liquefaction", float(np.count_nonzero(back)),
