@@ -31,6 +31,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import rate_check  # noqa: E402
 import rate_ladder  # noqa: E402
 import report  # noqa: E402
+import tables as tb  # noqa: E402
 
 # (checkpoint under the run folder, what differs from the experiment's cyclic stage)
 CYCLIC_RUNS = [("a.h5", "the experiment (Table 1: dashpot_mode 0, β 0.45)"),
@@ -96,7 +97,7 @@ def cyclic_lines(args, out_dir):
 
 def own_ladder_errors(run):
     """rate (1/s) -> error against the next slower rate of the experiment's own ladder."""
-    path = os.path.join(run, rate_ladder.ladder_folder("consolidated"), "ladder.csv")
+    path = os.path.join(run, tb.ladder_folder("consolidated"), "ladder.csv")
     if not os.path.exists(path):
         return {}
     with open(path, newline="", encoding="utf-8") as f:

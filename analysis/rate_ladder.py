@@ -43,14 +43,6 @@ def run_names(rates, prefix="mono_"):
         [(f"{prefix}{rate_name(rates[0])}_replica", "replica")]
 
 
-SENSES = ("pos", "neg")
-
-
-def ladder_folder(start, sense="pos"):
-    """The ladder's folder under the run folder (tables.ladder_folder)."""
-    return tb.ladder_folder(start, sense)
-
-
 def ladder_rows(rates, curves, costs):
     """One row per rate, fastest first: the error against the next slower rate (None for the
     slowest) and the run's cost; `curves` and `costs` are keyed by rate, plus "replica"."""
@@ -135,7 +127,7 @@ def main():
     ap.add_argument("--from", dest="start", default="consolidated",
                     help="the run folder's checkpoint the ladder starts from (default "
                     "consolidated; recon_a: after the reconsolidation of [a]), make's LADDER_FROM")
-    ap.add_argument("--sense", choices=SENSES, default="pos",
+    ap.add_argument("--sense", choices=tb.LADDER_SENSES, default="pos",
                     help="the shear's direction (default pos), make's LADDER_SENSE")
     args = ap.parse_args()
 
@@ -146,7 +138,7 @@ def main():
     if len(rates) < 2 or rates[-1] <= 0 or not 0 < args.strain <= 0.5:
         raise SystemExit("rate_ladder: needs at least two positive rates and 0 < --strain <= 0.5")
     source = os.path.join(args.run, args.start + ".h5")
-    out_dir = os.path.join(args.run, ladder_folder(args.start, args.sense))
+    out_dir = os.path.join(args.run, tb.ladder_folder(args.start, args.sense))
     names = run_names(rates)
     missing = [n for n, _ in names if not os.path.exists(os.path.join(out_dir, n + ".h5"))]
     if missing:

@@ -209,6 +209,9 @@ def value_at_strain(strain, values, target):
     return None
 
 
+LADDER_SENSES = ("pos", "neg")  # the shear's direction, as the DAG names mono_<state>_pos/neg
+
+
 def ladder_folder(start, sense="pos"):
     """A rate ladder's folder under the run folder, as experiments/studies/rate-ladder.json names
     it: rate-check/ladder-<start>-<sense> (start: the checkpoint it shears, such as consolidated
@@ -229,6 +232,6 @@ def ladder_folders(run):
     if not os.path.isdir(root):
         return []
     names = [n for n in os.listdir(root) if n.startswith("ladder-") and n.rpartition("-")[2]
-             in ("pos", "neg") and os.path.isdir(os.path.join(root, n))]
+             in LADDER_SENSES and os.path.isdir(os.path.join(root, n))]
     names.sort(key=lambda n: (not n.startswith("ladder-consolidated-"), n))
     return [os.path.join("rate-check", n) for n in names]

@@ -533,8 +533,8 @@ def stage_words(stage):
     kind = stage["run"]
     if kind == "monotonic":
         # pos and neg as in the DAG's checkpoint names (mono_a_pos), for folder names.
-        direction = {"pos": "+", "neg": "-"}.get(stage.get("direction", "+"),
-                                                 stage.get("direction"))
+        direction = stage.get("direction", "+")
+        direction = {"pos": "+", "neg": "-"}.get(direction, direction)
         if direction not in ("+", "-"):
             raise SweepError("a monotonic stage's 'direction' must be +, -, pos or neg")
         return ["--monotonic", direction]

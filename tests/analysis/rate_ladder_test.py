@@ -63,9 +63,9 @@ class RateLadder(unittest.TestCase):
         self.assertEqual([r["converged"] for r in rows], [True, True, None])
 
     def test_each_start_and_direction_has_its_own_folder(self):
-        self.assertEqual(rate_ladder.ladder_folder("consolidated"),
+        self.assertEqual(tb.ladder_folder("consolidated"),
                          os.path.join("rate-check", "ladder-consolidated-pos"))
-        self.assertEqual(rate_ladder.ladder_folder("recon_a", "neg"),
+        self.assertEqual(tb.ladder_folder("recon_a", "neg"),
                          os.path.join("rate-check", "ladder-recon_a-neg"))
         self.assertEqual(tb.ladder_start_and_sense("rate-check/ladder-recon_a-neg"),
                          ("recon_a", "neg"))
