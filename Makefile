@@ -20,7 +20,7 @@ endif
 
 .PHONY: all help deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds timeline \
   rate-check rate-ladder dashpot-diagnostics liquefaction-check recovery-check clean format quick paper paper-lab-void-ratio run-experiment docs-reference sweep \
-  calibrate modulus-curve modulus-curve-only density-range bench-states
+  calibrate modulus-curve modulus-curve-only density-range bench-states stage-rates
 
 all: quick ## the default: install missing packages, build, run the quick study with figures
 
@@ -107,12 +107,14 @@ soak: build ## SOAK_CYCLES cycles of SOAK_EXP's cyclic stage: closure, flat memo
 	  --in $(RUNS)/$(SOAK_EXP)/consolidated.h5 --out $(RUNS)/soak-$(SOAK_EXP) --cycles $(SOAK_CYCLES)
 
 # Run time against error: every numerical setting of the shear stages against the
-# most conservative one, on a consolidated specimen of BENCH_EXP (about 40 min on a quiet
-# 2-core machine for the full grid; not part of CI). Resumes where it stopped; writes
+# most conservative one, on a consolidated specimen of BENCH_EXP (experiments/accuracy.json:
+# the headline's law and generation at 1,000 grains, whose monotonic shear has converged at the
+# reference's 1 1/s; docs/performance.md). About 20 min on a quiet 2-core machine with
+# BENCH_JOBS=2 for the full grid; not part of CI. Resumes where it stopped; writes
 # $(BENCH_OUT)/accuracy.csv, accuracy.png and prints the chosen defaults. A one-minute check
 # of the machinery: make bench-accuracy BENCH_GRID=smoke BENCH_EXP=tiny BENCH_ARGS="--csr 0.4"
 # (BENCH_ARGS=--plan lists the runs with estimated times instead).
-BENCH_EXP ?= quick
+BENCH_EXP ?= accuracy
 BENCH_GRID ?= full
 BENCH_OUT ?= $(RUNS)/bench-accuracy$(if $(filter-out full,$(BENCH_GRID)),-$(BENCH_GRID))
 BENCH_JOBS ?= 1
@@ -145,6 +147,14 @@ rate-check: build ## EXP's cyclic and monotonic stages again at half the rate, a
 	$(call run_study,experiments/studies/rate-check.json)
 	$(PYTHON) analysis/rate_check.py --run $(RUNS)/$(EXP) --config $(EXPERIMENTS)/$(EXP).json \
 	  --bin $(BIN)
+
+# The consolidation, the reconsolidation at [a] and the branch shear a -> b again at half their
+# rates and with a 5 % longer time step (the chaos floor), each state then sheared
+# monotonically to 5 % (runs/<exp>/rate-check/stages/stage_rates.md, in the report). One thread
+# per point; paper scale: about 10 min on 2 cores.
+stage-rates: build ## EXP's consolidation, reconsolidation and branch shear at half their rates, against the chaos floor
+	$(call run_study,experiments/studies/stage-rates.json)
+	$(PYTHON) analysis/stage_rates.py --run $(RUNS)/$(EXP) --bin $(BIN)
 
 # A monotonic shear at each rate of RATES (1/s) to LADDER_STRAIN: each rate against the next
 # slower one and the fastest against its chaos floor

@@ -18,7 +18,8 @@ writes into --out (docs/reproduction/ for the paper run):
   rate-check/, liquefaction-check/, diagnostics/
                      the side checks' event records (and the rate check's comparison, its
                      half- and quarter-rate series, the rate ladders' tables, the dashpot
-                     diagnostics' table), where the run has them
+                     diagnostics' table, the other stage kinds' rates in rate-check/stages/),
+                     where the run has them
 The output folder is replaced as a whole (written beside it, then renamed), so a failure
 never leaves a half-published result. Entries of the old folder that this script does not
 write (OWN below: other publications placed beside it, such as calibration/ or modulus-quick/)
@@ -162,7 +163,9 @@ def main():
         ladders = [(folder, ("events.jsonl", "ladder.md", "ladder.csv"))
                    for folder in tb.ladder_folders(run)]
         for check, files in ([("rate-check", ("events.jsonl", "rate_check.md"))] + ladders +
-                             [("liquefaction-check", ("events.jsonl",)),
+                             [(os.path.join("rate-check", "stages"),
+                               ("events.jsonl", "stage_rates.md", "stage_rates.csv")),
+                              ("liquefaction-check", ("events.jsonl",)),
                               ("diagnostics", ("events.jsonl", "diagnostics.md"))]):
             for name in files:
                 source = os.path.join(run, check, name)

@@ -319,7 +319,8 @@ def write_calibration(w, tables_folder, experiment, specimen):
     """The calibration section: the contact law and generation settings the run used (from its
     parameter stamps, runs/<exp>/params/), the experiment's calibration notes
     (experiments/<exp>.calibration.md), the rate check (rate-check/rate_check.md) and the rate
-    ladders (rate-check/ladder-<start>-<sense>/ladder.md, the one after consolidation first)."""
+    ladders (rate-check/ladder-<start>-<sense>/ladder.md, the one after consolidation first) and
+    the other stage kinds' rates (rate-check/stages/stage_rates.md)."""
     run_folder = os.path.dirname(os.path.abspath(tables_folder))
     stamp = os.path.join(run_folder, "params", "specimen.json")
     w("## Calibration (paper §2.3)")
@@ -372,6 +373,9 @@ def write_calibration(w, tables_folder, experiment, specimen):
         include(os.path.join(run_folder, folder, "ladder.md"),
                 f"The rate ladder (`make rate-ladder EXP={experiment} LADDER_FROM={start} "
                 f"LADDER_SENSE={sense}`, `{folder}/`):")
+    include(os.path.join(run_folder, "rate-check", "stages", "stage_rates.md"),
+            f"The consolidation's, the reconsolidation's and the branch shear's rates "
+            f"(`make stage-rates EXP={experiment}`, `rate-check/stages/`):")
 
 
 def density_range_row(path, e0):

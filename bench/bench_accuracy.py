@@ -598,7 +598,7 @@ def plan(bench, settings, args):
 def main():
     env = os.environ.get
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--exp", default=env("BENCH_EXP_FILE", "experiments/quick.json"),
+    ap.add_argument("--exp", default=env("BENCH_EXP_FILE", "experiments/accuracy.json"),
                     help="experiment file of the specimen and the defaults")
     ap.add_argument("--bin", default=env("BIN", "build/bin"), help="folder of the stage binaries")
     ap.add_argument("--out", default=env("BENCH_OUT", "runs/bench-accuracy"),

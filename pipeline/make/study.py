@@ -32,7 +32,9 @@ experiment's run folder or from another point, into one folder:
       "variables": {"rates": {"default": [10, 5], "order": "descending"},   set by --var
                     "start": {"default": "consolidated"},          a string variable
                     "sense": {"default": "pos", "choices": ["pos", "neg"]}},
-      "stage": {"run": "monotonic", "direction": "$sense"},   cyclic | monotonic | travel | experiment
+      "stage": {"run": "monotonic", "direction": "$sense"},   cyclic | monotonic | travel |
+                                              to-strain | consolidation | reconsolidation |
+                                              experiment
       "set": {"numerics.threads": 1},         overrides of every point; "$rates" is a variable
       "points": [{"name": "mono_{rate}", "each": {"rate": "$rates"},
                   "set": {"monotonic.strain_rate": "$rate"},
@@ -42,7 +44,9 @@ experiment's run folder or from another point, into one folder:
     }
 Its rules go to <folder>/study.mk (target study-targets): one target per point with a stamp
 `<point>.overrides.json` of what it depends on, events in <folder>/events.jsonl. A "travel"
-stage is dem-shear --travel G; an "experiment" point is a whole DAG of the experiment with
+stage is dem-shear --travel G, a "to-strain" stage ({"run": "to-strain", "strain": G}) a
+branch's dem-shear --to-strain G, "consolidation" and "reconsolidation" dem-consolidate with
+that section; an "experiment" point is a whole DAG of the experiment with
 numerics.seed set (make seeds).
 
 Either way make -j runs points side by side, a finished point is never run again, an
@@ -276,6 +280,9 @@ STAGE_KINDS = {
     "cyclic": ("dem-cyclic", "cyclic"),
     "monotonic": ("dem-shear", "monotonic"),
     "travel": ("dem-shear", "branches"),
+    "to-strain": ("dem-shear", "branches"),
+    "consolidation": ("dem-consolidate", "consolidation"),
+    "reconsolidation": ("dem-consolidate", "reconsolidation"),
     "experiment": (None, None),
 }
 STUDY_KEYS = {"description", "experiment", "from", "needs", "folder", "variables", "stage",
@@ -501,6 +508,11 @@ def load_study(path, experiment, runs, bin_dir, experiments, given=None, run=Non
             if not isinstance(stage, dict) or stage.get("run") not in STAGE_KINDS:
                 raise SweepError(f"{path}: a point's 'stage' must be one of "
                                  f"{', '.join(STAGE_KINDS)}")
+            if stage["run"] != "experiment":
+                try:  # a stage's own arguments are checked here, before any rule is written
+                    stage_words(stage)
+                except SweepError as e:
+                    raise SweepError(f"{path}: point '{name}': {e}")
             source = entry.get("from", default_from)
             point = {"name": name, "stage": stage, "overrides": list(overrides.items()),
                      "from": source, "generated": generated,
@@ -540,6 +552,13 @@ def stage_words(stage):
         return ["--monotonic", direction]
     if kind == "travel":
         return ["--travel", value_text(float(stage["travel"]))]
+    if kind == "to-strain":
+        # A branch's shear: on to a residual strain, at the cyclic stage's rate.
+        if not isinstance(stage.get("strain"), (int, float)) or isinstance(stage["strain"], bool):
+            raise SweepError("a to-strain stage needs a 'strain' (a fraction: -0.03 is -3 %)")
+        return ["--to-strain", value_text(float(stage["strain"]))]
+    if kind in ("consolidation", "reconsolidation"):
+        return ["--section", kind]
     return []
 
 

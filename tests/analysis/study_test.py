@@ -139,6 +139,42 @@ class SideStudies(unittest.TestCase):
         self.assertEqual(liquefaction["points"][0]["name"], "a_12_cycles")
         self.assertIs(type(dict(liquefaction["points"][0]["overrides"])["cyclic.cycles"]), int)
 
+    def test_the_stage_rates_run_each_stage_kind_at_half_its_rate_and_judge_it_by_a_shear(self):
+        check = self.load("stage-rates")
+        points = {p["name"]: p for p in check["points"]}
+        run, folder = os.path.join(self.runs, "tiny"), check["folder"]
+        self.assertEqual(folder, os.path.join(run, "rate-check", "stages"))
+        words = {n: study.stage_words(p["stage"]) for n, p in points.items()}
+        self.assertEqual(words["b_half_rate"], ["--to-strain", "-0.03"])
+        self.assertEqual(words["recon_a_half_rate"], ["--section", "reconsolidation"])
+        self.assertEqual(words["consolidated_half_rate"], ["--section", "consolidation"])
+        overrides = {n: dict(p["overrides"]) for n, p in points.items()}
+        self.assertEqual(overrides["b_half_rate"]["cyclic.strain_rate"],
+                         self.tiny["cyclic"]["strain_rate"] / 2)
+        for name, section in (("recon_a_half_rate", "reconsolidation"),
+                              ("consolidated_half_rate", "consolidation")):
+            self.assertEqual(overrides[name][section + ".max_strain_rate"],
+                             self.tiny[section]["max_strain_rate"] / 2)
+            self.assertEqual(overrides[name.replace("half_rate", "replica")]["numerics.dt_factor"],
+                             self.tiny["numerics"]["dt_factor"] * 1.05)
+        # Each variant's state is sheared from the study's own checkpoint; the references from
+        # the run folder's.
+        self.assertEqual(points["mono_a_neg_half_rate"]["input"],
+                         os.path.join(folder, "recon_a_half_rate.h5"))
+        self.assertEqual(points["mono_a_neg"]["input"], os.path.join(run, "recon_a.h5"))
+        self.assertEqual(points["recon_b_replica"]["input"], os.path.join(folder, "b_replica.h5"))
+        self.assertEqual(words["mono_b_neg_half_rate"], ["--monotonic", "-"])
+        self.assertEqual(check["needs"], [os.path.join(run, n + ".h5") for n in (
+            "a", "b", "consolidated", "recon_a", "recon_b", "specimen")])
+        makefile = study.write_study_makefile(check, self.bin)
+        for need in check["needs"]:  # stand-ins for the states the experiment's DAG makes
+            with open(need, "w", encoding="utf-8"):
+                pass
+        lines = self.dry_run(makefile)
+        self.assertEqual(sum("dem-shear" in l or "dem-consolidate" in l for l in lines), 20)
+        self.assertTrue(any("dem-consolidate" in l and "--section reconsolidation" in l
+                            and "recon_a_half_rate.h5" in l for l in lines), lines)
+
     def test_modulus_points_come_from_the_experiments_amplitudes(self):
         curve = self.load("modulus-curve")
         self.assertEqual(curve["folder"], os.path.join(self.runs, "tiny-modulus"))
@@ -165,6 +201,7 @@ class SideStudies(unittest.TestCase):
 
     def test_bad_variables_and_studies_are_refused_with_one_line(self):
         bad = os.path.join(self.scratch.name, "bad.json")
+        no_strain = os.path.join(self.scratch.name, "no_strain.json")
         cases = [
             ("rate-ladder", ["--var", "rates=10 fast"], "list of numbers"),
             ("rate-ladder", ["--var", "rates=10"], "at least 2"),
@@ -173,10 +210,13 @@ class SideStudies(unittest.TestCase):
             ("rate-ladder", ["--var", "speed=2"], "no variable speed"),
             ("rate-ladder", ["--var", "rates"], "NAME=VALUE"),
             (bad, [], "starts from '@nowhere'"),
+            (no_strain, [], "point 'p': a to-strain stage needs a 'strain'"),
         ]
         with open(bad, "w", encoding="utf-8") as f:
             json.dump({"folder": "x", "stage": "cyclic",
                        "points": [{"name": "p", "from": "@nowhere"}]}, f)
+        with open(no_strain, "w", encoding="utf-8") as f:
+            json.dump({"folder": "x", "stage": {"run": "to-strain"}, "points": [{"name": "p"}]}, f)
         for name, extra, reason in cases:
             with self.subTest(name=name, extra=extra):
                 path = name if name.endswith(".json") else os.path.join(STUDIES, name + ".json")
