@@ -503,6 +503,18 @@ def analyse(bench, settings, results):
     return rows, n_ref, floors
 
 
+def choose(rows):
+    """(chosen, closest): the fastest setting within the tolerances that is a setting to choose
+    (the reference and its replica are the yardstick, not choices), or None; and the most
+    accurate such setting that ran, for when none is within them."""
+    candidates = [r for r in rows if r["role"] not in ("reference", "replica")]
+    passing = [r for r in candidates if r["meets_tolerance"]]
+    chosen = min(passing, key=lambda r: r["wall_s"]) if passing else None
+    ran = [r for r in candidates if r["status"] == "ok"]
+    closest = min(ran, key=lambda r: (r["error"], r["wall_s"])) if ran else None
+    return chosen, closest
+
+
 def chaos_floors(rows):
     """The replica's errors (0 without one): what a change that should not matter does."""
     replica = next((r for r in rows if r["role"] == "replica" and r["status"] == "ok"), None)
@@ -681,8 +693,7 @@ def main():
             r["setting"], r["wall_s"], r["err_mono"], r["err_cyclic"], r["error"],
             "-" if math.isnan(r["dcycles"]) else "%+g" % r["dcycles"],
             flags if r["status"] == "ok" else r["status"]))
-    passing = [r for r in rows if r["meets_tolerance"]]
-    chosen = min(passing, key=lambda r: r["wall_s"])
+    chosen, closest = choose(rows)
     fixed = [r for r in rows if r["rate_mode"] == "fixed" and r["status"] == "ok"]
     verdicts = {}
     for r in rows:
@@ -691,15 +702,22 @@ def main():
         beaters = [f["setting"] for f in fixed
                    if f["wall_s"] <= r["wall_s"] and f["error"] <= r["error"]]
         verdicts[r["setting"]] = beaters
+    # Without a setting within the tolerances the most accurate one is described instead,
+    # under "closest", and "chosen" is null.
+    described = chosen or closest
+    if described is None:
+        sys.exit("bench-accuracy: no setting besides the reference and its replica ran")
     choice = {
-        "chosen": chosen["setting"],
-        "numerics.dt_factor": chosen["dt_factor"],
-        "numerics.density_scaling": chosen["density_scaling"],
-        "numerics.skin_fraction": chosen["skin_fraction"],
-        "rate_mode": chosen["rate_mode"],
-        "strain_rate_per_s": chosen["strain_rate_per_s"],
-        "target_inertial_number": chosen["target_inertial_number"],
-        "error": chosen["error"], "wall_s": chosen["wall_s"],
+        "chosen": chosen["setting"] if chosen else None,
+        "closest": closest["setting"] if closest else None,
+        "numerics.dt_factor": described["dt_factor"],
+        "numerics.density_scaling": described["density_scaling"],
+        "numerics.skin_fraction": described["skin_fraction"],
+        "rate_mode": described["rate_mode"],
+        "strain_rate_per_s": described["strain_rate_per_s"],
+        "target_inertial_number": described["target_inertial_number"],
+        "error": described["error"], "wall_s": described["wall_s"],
+        "dcycles": described["dcycles"],
         "tolerance": args.tolerance, "max_dcycles": args.max_dcycles,
         "chaos_floor": floors,
         "reference": settings[0].name, "grid": args.grid, "experiment": bench.exp_name,
@@ -708,14 +726,20 @@ def main():
     write_atomic(os.path.join(bench.out, "accuracy.json"), json.dumps(choice, indent=1) + "\n")
     print("\nchaos floor (replica %s): monotonic %.2e, cyclic %.2e, |dN| %g" % (
         floors["replica"], floors["mono"], floors["cyclic"], floors["dcycles"]))
-    print("chosen defaults (fastest with each test's error <= max(%g, its floor) and |dN| <= "
-          "max(%g, the floor's)): %s" % (args.tolerance, args.max_dcycles, chosen["setting"]))
+    criterion = ("each test's error <= max(%g, its floor) and |dN| <= max(%g, the floor's)"
+                 % (args.tolerance, args.max_dcycles))
+    if chosen:
+        print("chosen defaults (the fastest setting with %s): %s" % (criterion, chosen["setting"]))
+    else:
+        print("no setting besides the reference's replica has %s; the most accurate: %s"
+              % (criterion, described["setting"]))
     print("  numerics.dt_factor = %g, numerics.density_scaling = %g, numerics.skin_fraction = %g,"
-          " rate_mode = %s, strain_rate = %g 1/s%s; error %.2e, wall %.1f s" % (
-              chosen["dt_factor"], chosen["density_scaling"], chosen["skin_fraction"],
-              chosen["rate_mode"], chosen["strain_rate_per_s"],
-              (", target_inertial_number = %g" % chosen["target_inertial_number"])
-              if chosen["rate_mode"] == "inertial" else "", chosen["error"], chosen["wall_s"]))
+          " rate_mode = %s, strain_rate = %g 1/s%s; error %.2e, dN %+g, wall %.1f s" % (
+              described["dt_factor"], described["density_scaling"], described["skin_fraction"],
+              described["rate_mode"], described["strain_rate_per_s"],
+              (", target_inertial_number = %g" % described["target_inertial_number"])
+              if described["rate_mode"] == "inertial" else "", described["error"],
+              described["dcycles"], described["wall_s"]))
     for name, beaters in verdicts.items():
         print("  inertial %s: %s" % (name, ("beaten by fixed " + ", ".join(beaters)) if beaters
                                      else "no fixed-rate setting is both faster and as accurate"))

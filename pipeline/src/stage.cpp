@@ -46,8 +46,18 @@ void apply_numerics(StageRun& run) {
   const nlohmann::json& config = run.config;
   s.material = material_from(config);
   s.set_mass_scale(number_at(config, "numerics.density_scaling"));
-  s.numerics.skin =
+  const double skin =
       number_at(config, "numerics.skin_fraction") * dem::mean_grain_diameter(s.particles);
+  // The restored list holds the pairs within the input's skin; the rebuild criterion trusts
+  // the list to hold those within this one. With a larger skin and no new list, pairs between
+  // the two came into contact unlisted (a 1,000-grain shear at 0.3 mean diameters from a state
+  // made at 0.1 overlapped a missed pair by 5 % of a diameter and tripped the energy guard).
+  // A smaller skin needs no new list, and the same fraction gives the same skin up to the
+  // round-off of the mean diameter's sum (the particles are re-ordered at rebuilds): neither
+  // rebuilds, so a stage keeps the bits it had.
+  const bool larger_skin = run.input && skin > s.numerics.skin * (1.0 + 1e-12);
+  s.numerics.skin = skin;
+  if (larger_skin) s.rebuild();
   const double critical = dem::critical_time_step(s);
   const double factor = number_at(config, "numerics.dt_factor");
   if (factor > 1.0 && !flag_at(config, "numerics.force_dt")) {

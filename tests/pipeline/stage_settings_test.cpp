@@ -8,8 +8,11 @@
 #include <nlohmann/json.hpp>
 
 #include "dem/boundary_control.hpp"
+#include "dem/neighbor_search.hpp"
+#include "dem/pipeline/checkpoint.hpp"
 #include "dem/pipeline/config.hpp"
 #include "dem/pipeline/loading_loop.hpp"
+#include "dem/pipeline/stage.hpp"
 #include "dem/pipeline/stage_settings.hpp"
 #include "scenes.hpp"
 
@@ -98,6 +101,40 @@ TEST(StageSettings, ALoopSamplesAtTheIntervalItWasGivenWhateverTheConfigurationS
   // Samples at steps 0, 7 and 14.
   ASSERT_EQ(run.extras.series.size(), 1u);
   EXPECT_EQ(run.extras.series[0].rows.size(), 3u);
+}
+
+// A stage whose skin is larger than its input's lists the pairs within its own: the rebuild
+// criterion counts on that, and with the input's list pairs between the two skins came into
+// contact unlisted.
+TEST(StageNumerics, ALargerSkinThanTheInputsListsEveryPairWithinIt) {
+  test::ScratchDir dir;
+  System s = test::make_scene(test::Boundary::walls);
+  s.run(20);
+  const std::string path = dir.file("in.h5");
+  CheckpointExtras extras;
+  extras.experiment = "unit";
+  extras.kind = "consolidated";
+  extras.controller = json::object();
+  write_checkpoint(path, s, extras);
+
+  StageRun run;
+  run.input = read_checkpoint(path);
+  run.system = run.input->system;
+  json c = json::parse(R"({"name": "unit", "material": {}, "specimen": {"n_grains": 48}})");
+  // The scene's grains sit on a lattice of one diameter: the diagonal neighbours, 0.41
+  // diameters apart, are within half a diameter and not within the input's 0.05.
+  c["numerics"] = {{"skin_fraction", 0.5}};
+  c["cyclic"] = {{"strain_rate", 10.0}};
+  c["monotonic"] = {{"strain_rate", 10.0}};
+  run.config = resolve(c);
+  const size_t listed_before = run.system.pairs.size();
+  apply_numerics(run);
+  const System& t = run.system;
+  std::vector<PairCandidate> within;
+  find_pairs(t.reference_positions, t.particles.radius, t.particles.kind, t.reference_cell,
+             t.numerics.skin, within);
+  EXPECT_GT(within.size(), listed_before);
+  EXPECT_EQ(t.pairs.size(), within.size());
 }
 
 }  // namespace
