@@ -57,7 +57,8 @@ def study_checkpoints(kind):
 
 
 def lineage_cost(bin_dir, checkpoint, out_dir):
-    """(steps, stage wall time in s) of the stage that wrote the checkpoint, and its series."""
+    """The checkpoint's series and lineage exported beside the study's checkpoints: the steps and
+    the stage wall time (s) of the stage that wrote it, and the series CSV's path."""
     base = os.path.join(out_dir, os.path.splitext(os.path.basename(checkpoint))[0])
     series, lineage = base + ".series.csv", base + ".lineage.json"
     if os.path.dirname(checkpoint) != out_dir:  # a run-folder checkpoint: its own name here

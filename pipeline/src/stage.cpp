@@ -48,13 +48,11 @@ void apply_numerics(StageRun& run) {
   s.set_mass_scale(number_at(config, "numerics.density_scaling"));
   const double skin =
       number_at(config, "numerics.skin_fraction") * dem::mean_grain_diameter(s.particles);
-  // The restored list holds the pairs within the input's skin; the rebuild criterion trusts
-  // the list to hold those within this one. With a larger skin and no new list, pairs between
-  // the two came into contact unlisted (a 1,000-grain shear at 0.3 mean diameters from a state
-  // made at 0.1 overlapped a missed pair by 5 % of a diameter and tripped the energy guard).
-  // A smaller skin needs no new list, and the same fraction gives the same skin up to the
-  // round-off of the mean diameter's sum (the particles are re-ordered at rebuilds): neither
-  // rebuilds, so a stage keeps the bits it had.
+  // The restored list holds the pairs within the input's skin, and the rebuild criterion
+  // trusts the list to hold those within this one: with a larger skin and the input's list,
+  // pairs between the two skins could come into contact unlisted. A smaller skin needs no new
+  // list, and the same fraction gives the same skin up to the round-off of the mean diameter's
+  // sum (the particles are re-ordered at rebuilds): neither rebuilds, so a stage keeps its bits.
   const bool larger_skin = run.input && skin > s.numerics.skin * (1.0 + 1e-12);
   s.numerics.skin = skin;
   if (larger_skin) s.rebuild();
