@@ -20,6 +20,7 @@ Written beside the checkpoints: stage_rates.md (the table, in the report) and st
 """
 import argparse
 import csv
+import io
 import json
 import os
 import subprocess
@@ -27,6 +28,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import rate_check  # noqa: E402
+import rate_ladder  # noqa: E402
 import report  # noqa: E402
 
 FOLDER = os.path.join("rate-check", "stages")
@@ -36,10 +38,10 @@ FOLDER = os.path.join("rate-check", "stages")
 KINDS = [
     {"kind": "consolidation (specimen to 100 kPa)", "stage": "consolidated",
      "knob": "consolidation.max_strain_rate", "shear": "mono_cons_pos", "sense": "+",
-     "path": False},
+     "path": False, "quarter": False},
     {"kind": "reconsolidation (from a)", "stage": "recon_a",
      "knob": "reconsolidation.max_strain_rate", "shear": "mono_a_neg", "sense": "−",
-     "path": False},
+     "path": False, "quarter": False},
     {"kind": "branch shear (a to b, then reconsolidated)", "stage": "b",
      "knob": "cyclic.strain_rate", "shear": "mono_b_neg", "sense": "−", "path": True,
      "quarter": True},
@@ -50,7 +52,7 @@ VARIANTS = ("half_rate", "replica")
 def study_checkpoints(kind):
     """Every checkpoint of the study that one stage kind's row reads, by role."""
     names = {"shear": kind["shear"]}
-    for v in VARIANTS + (("quarter_rate",) if kind.get("quarter") else ()):
+    for v in VARIANTS + (("quarter_rate",) if kind["quarter"] else ()):
         names["shear_" + v] = f"{kind['shear']}_{v}"
         names["stage_" + v] = f"{kind['stage']}_{v}"
     return names
@@ -97,7 +99,7 @@ def kind_row(kind, run, out_dir, bin_dir):
            "steps": cost["stage"]["steps"], "stage_s": cost["stage"]["wall_s"],
            "steps_half_rate": cost["stage_half_rate"]["steps"],
            "stage_s_half_rate": cost["stage_half_rate"]["wall_s"]}
-    if kind.get("quarter"):  # one step further down: a quarter against half the rate
+    if kind["quarter"]:  # one step further down: a quarter against half the rate
         row["shear_error_quarter"] = rate_check.curve_error(
             shear["shear_half_rate"], shear["shear_quarter_rate"])["error"]
     if kind["path"]:
@@ -106,7 +108,7 @@ def kind_row(kind, run, out_dir, bin_dir):
                   for role in cost if role.startswith("stage")}
         row["path_error"], row["path_floor"] = error_pair(
             branch["stage"], branch["stage_half_rate"], branch["stage_replica"])
-        if kind.get("quarter"):
+        if kind["quarter"]:
             row["path_error_quarter"] = rate_check.curve_error(
                 branch["stage_half_rate"], branch["stage_quarter_rate"])["error"]
     return row
@@ -142,15 +144,7 @@ def markdown(rows, experiment):
     return "\n".join(lines) + "\n"
 
 
-def write_atomically(path, text):
-    tmp = path + ".tmp"
-    with open(tmp, "w", encoding="utf-8", newline="") as f:
-        f.write(text)
-    os.replace(tmp, path)
-
-
 def csv_text(rows):
-    import io
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
     writer.writeheader()
@@ -166,8 +160,8 @@ def main():
     out_dir = os.path.join(args.run, FOLDER)
     rows = [kind_row(k, args.run, out_dir, args.bin) for k in KINDS]
     text = markdown(rows, os.path.basename(os.path.normpath(args.run)))
-    write_atomically(os.path.join(out_dir, "stage_rates.md"), text)
-    write_atomically(os.path.join(out_dir, "stage_rates.csv"), csv_text(rows))
+    rate_ladder.write_atomically(os.path.join(out_dir, "stage_rates.md"), text)
+    rate_ladder.write_atomically(os.path.join(out_dir, "stage_rates.csv"), csv_text(rows))
     print(text, end="")
     return 0
 
