@@ -20,7 +20,7 @@ endif
 
 .PHONY: all help deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds timeline \
   rate-check rate-ladder dashpot-diagnostics liquefaction-check recovery-check clean format quick paper paper-lab-void-ratio run-experiment docs-reference sweep \
-  calibrate modulus-curve modulus-curve-only density-range bench-states stage-rates
+  calibrate modulus-curve modulus-curve-only density-range bench-states stage-rates fuzz-scenes
 
 all: quick ## the default: install missing packages, build, run the quick study with figures
 
@@ -92,6 +92,16 @@ bench: build ## throughput benchmark on the shared packings (docs/performance.md
 
 # Time-step sweep 0.05 .. 1.5 x the critical estimate under shear, with the stability guard,
 # then the long soak.
+# Random valid scenes (materials and numerics from the schema's edges, 200 grains) through
+# generation, consolidation and shear: each completes within the energy closure or is refused
+# before its first step (docs/reliability.md). FUZZ_SCENES random scenes besides the named ones.
+FUZZ_SCENES ?= 300
+FUZZ_SEED ?= 1
+fuzz-scenes: build ## FUZZ_SCENES random scenes (300) and the named edge scenes at the default step: runs/fuzz-scenes/table.md
+	$(PYTHON) tests/e2e/fuzz_scenes.py --bin $(BIN) --config $(EXPERIMENTS)/tiny.json \
+	  --work $(RUNS)/fuzz-scenes --named --scenes $(FUZZ_SCENES) --seed $(FUZZ_SEED) --jobs $(JOBS) \
+	  --table $(RUNS)/fuzz-scenes/table.md
+
 stress: build ## time-step sweep under the stability guards, then the soak
 	$(BUILD)/bin/dem-stress-dt --packing $(SHARED)/bench/packing_N4000.csv
 	$(MAKE) --no-print-directory soak

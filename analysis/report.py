@@ -252,7 +252,7 @@ def stage_record(tables, state):
     doc = tables.lineage(state) or {}
     event = (doc.get("events") or [{}])[-1]
     summary = event.get("summary") or {}
-    max_inertial = None
+    max_inertial = closure_j = None
     series = tables.series(state)
     if series is not None and len(series.segments()):
         mask = series.segment_rows(series.segments()[-1][0])
@@ -260,9 +260,27 @@ def stage_record(tables, state):
         values = values[np.isfinite(values)]
         if values.size:
             max_inertial = float(values.max())
+        closure_j = absolute_closure(series, mask)
     return {"kind": doc.get("kind", "?"), "stage": event.get("stage", "?"),
             "steps": event.get("steps"), "wall_s": event.get("wall_s"),
-            "energy_closure": summary.get("energy_closure"), "max_inertial": max_inertial}
+            "energy_closure": summary.get("energy_closure"), "closure_j": closure_j,
+            "max_inertial": max_inertial}
+
+
+ENERGY_COLUMNS = ("kinetic_energy", "strain_energy", "boundary_work", "slip_heat",
+                  "rolling_heat", "damping_heat")
+
+
+def absolute_closure(rows, mask):
+    """Delta(kinetic + strain) + Delta(heat) - Delta(boundary work) in J between the first and
+    the last sample of `mask` (the numerator of the relative closure); None without the
+    columns or with fewer than two samples."""
+    if any(c not in rows.columns for c in ENERGY_COLUMNS) or np.count_nonzero(mask) < 2:
+        return None
+    first, last = np.flatnonzero(mask)[[0, -1]]
+    delta = {c: float(rows[c][last] - rows[c][first]) for c in ENERGY_COLUMNS}
+    return (delta["kinetic_energy"] + delta["strain_energy"] + delta["slip_heat"]
+            + delta["rolling_heat"] + delta["damping_heat"] - delta["boundary_work"])
 
 
 def dominant_arc(histogram):
@@ -443,12 +461,16 @@ def main():
     w("")
     w("Each row is the stage that wrote the checkpoint: its steps, wall time and share of the "
       "whole study's stage time, the largest inertial number I sampled in it, and its energy "
-      "balance closure |ΔE_kin + ΔE_strain + heat − boundary work| / max(|work|, E_start) "
-      f"(flagged ⚠ above {ENERGY_CLOSURE_WARNING:g}, the default numerics.energy_closure_warning).")
+      "balance closure: in J, ΔE_kin + ΔE_strain + heat − boundary work over its series, and "
+      "relative, |that| / max(|work|, E_start) with E_start the kinetic and strain energy the "
+      "specimen holds at the stage's first sample (flagged ⚠ above "
+      f"{ENERGY_CLOSURE_WARNING:g}, the default numerics.energy_closure_warning). At zero stress "
+      "both work and E_start are tiny: the J column says how much energy the relative one "
+      "stands for (docs/reliability.md, \"The energy closure of the published run\").")
     w("")
-    w("| checkpoint | kind | stage | steps | wall (s) | share | max I | energy closure | "
-      "state hash |")
-    w("|---|---|---|---|---|---|---|---|---|")
+    w("| checkpoint | kind | stage | steps | wall (s) | share | max I | closure (J) | "
+      "closure (relative) | state hash |")
+    w("|---|---|---|---|---|---|---|---|---|---|")
     stage_rows = [(state, stage_record(tables, state)) for state in
                   expected + sorted(present - set(expected)) if state in present]
     total_wall = sum(r["wall_s"] or 0.0 for _, r in stage_rows)
@@ -462,7 +484,8 @@ def main():
         share = f"{100 * r['wall_s'] / total_wall:.1f} %" if r["wall_s"] and total_wall else "–"
         w(f"| `{state}.h5` | {r['kind']} | {r['stage']} | {r['steps'] or '–'} | "
           f"{num(r['wall_s'], '.1f')} | {share} | {num(r['max_inertial'], '.1e')} | "
-          f"{num(closure, '.1e')}{mark} | `{(tables.state_hash(state) or '?')[:16]}` |")
+          f"{num(r['closure_j'], '.1e')} | {num(closure, '.1e')}{mark} | "
+          f"`{(tables.state_hash(state) or '?')[:16]}` |")
     w("")
     w(f"Stage time of the study: {total_wall:.0f} s summed over the stages (with make -j2, "
       "independent branches run side by side, so the wall time of the DAG is shorter).")

@@ -3,6 +3,7 @@ add_library(dem_engine
   src/particles.cpp
   src/neighbor_search.cpp
   src/system.cpp
+  src/time_step.cpp
   src/thread_balance.cpp
   src/measure.cpp
   src/reference_kernel.cpp

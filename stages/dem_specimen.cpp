@@ -189,6 +189,7 @@ void generate(StageRun& run) {
   const uint64_t relax_steps = static_cast<uint64_t>(integer_at(c, "specimen.relax_steps"));
   // The generation's pressure hold uses the consolidation's servo.
   const ServoSettings hold = servo_settings(c, "consolidation");
+  if (to_pressure) require_reachable_equilibrium(c, "consolidation");
   const LoopSettings numerics = loop_settings(c);
   SplitMix64 rng{static_cast<uint64_t>(integer_at(c, "numerics.seed"))};
 
@@ -246,6 +247,7 @@ void generate(StageRun& run) {
   s.numerics.mass_scale = number_at(c, "numerics.density_scaling");
   s.numerics.skin = number_at(c, "numerics.skin_fraction") * mean_grain_diameter(s.particles);
   s.numerics.dt = number_at(c, "numerics.dt_factor") * critical_time_step(s);
+  s.numerics.sliding_dashpot_fraction = number_at(c, "numerics.dt_factor");
   s.initialize();
   // The time step above is the frictional network's; a frictionless gas is stable at it too.
   const Material generation_material = s.material;
@@ -350,6 +352,7 @@ void import_csv(StageRun& run) {
   s.numerics.skin =
       number_at(run.config, "numerics.skin_fraction") * mean_grain_diameter(s.particles);
   s.numerics.dt = number_at(run.config, "numerics.dt_factor") * critical_time_step(s);
+  s.numerics.sliding_dashpot_fraction = number_at(run.config, "numerics.dt_factor");
   s.initialize();
   LoadingLoop loop(run, loop_settings(run.config), "import", 0.0);
   loop.compute_forces();

@@ -43,6 +43,16 @@ add_test(NAME e2e.faults
          COMMAND bash ${CMAKE_SOURCE_DIR}/tests/e2e/faults.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
 set_tests_properties(e2e.faults PROPERTIES LABELS e2e TIMEOUT 600 RUN_SERIAL TRUE
                      ENVIRONMENT ${dem_test_environment})
+# The edge scenes of the schema at the default step (frictionless and without rolling
+# resistance to the densest packing, the densest then Table 1) and two random scenes, through
+# generation, consolidation and shear; make fuzz-scenes runs hundreds.
+add_test(NAME e2e.fuzz_scenes
+         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/e2e/fuzz_scenes.py
+                 --bin ${CMAKE_BINARY_DIR}/bin --config ${CMAKE_SOURCE_DIR}/experiments/tiny.json
+                 --work ${CMAKE_BINARY_DIR}/fuzz-scenes-test --named 3 --scenes 2 --seed 7
+                 --jobs 2)
+set_tests_properties(e2e.fuzz_scenes PROPERTIES LABELS e2e TIMEOUT 900 RUN_SERIAL TRUE
+                     ENVIRONMENT ${dem_test_environment})
 dem_test_folder(analysis_tests analysis dem_pipeline dem_analysis)
 # The analysis tests run the tools and the stages as programs.
 if(TARGET analysis_tests)

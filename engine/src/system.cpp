@@ -1197,7 +1197,19 @@ void System::advance() {
   }
   time += dt;
   ++step;
-  if (bound.exceeded(largest, numerics.skin)) rebuild();
+  if (bound.exceeded(largest, numerics.skin)) {
+    rebuild();
+    hold_step_to_sliding_dashpots();
+  }
+}
+
+void System::hold_step_to_sliding_dashpots() {
+  if (!(numerics.sliding_dashpot_fraction > 0.0) || !material.has_dashpots()) return;
+  const double limit = numerics.sliding_dashpot_fraction * sliding_dashpot_step_limit(*this);
+  if (numerics.dt > limit) {
+    numerics.dt = limit;
+    ++numerics.step_cuts;
+  }
 }
 
 double System::centre_z() const {
@@ -1245,51 +1257,6 @@ double System::grain_volume() const {
   for (size_t i = 0; i < particles.size(); ++i)
     if (particles.kind[i] == Kind::grain) v += std::pow(particles.radius[i], 3);
   return v * 4.0 / 3.0 * std::numbers::pi;
-}
-
-double dashpot_effective_stiffness(double k, double beta) {
-  const double s = std::sqrt(1.0 + beta * beta) - beta;
-  return k / (s * s);
-}
-
-double critical_time_step(const System& s) {
-  const Particles& p = s.particles;
-  const Material& m = s.material;
-  const double kn_eff = dashpot_effective_stiffness(m.kn, m.beta_n);
-  const double ks_eff = dashpot_effective_stiffness(m.ks, m.beta_s);
-  const bool rolling = m.has_rolling();
-  std::vector<double> k_tran(p.size(), 0.0), k_rot(p.size(), 0.0);
-  // Touching pairs now, found afresh so that the estimate needs no initialised system.
-  std::vector<PairCandidate> touching;
-  find_pairs(p.x, p.radius, p.kind, s.cell, 0.0, touching);
-  for (const PairCandidate& pc : touching) {
-    const uint32_t i = pc.a, j = pc.b;
-    const Vec3 d = p.x[j] + s.cell.image_shift(pc.image) - p.x[i];
-    const double reach = p.radius[i] + p.radius[j];
-    const double dist = d.norm();
-    if (dist >= reach) continue;
-    const double overlap = reach - dist;
-    const double rbar = p.radius[i] * p.radius[j] / reach;
-    const double kr = rolling ? m.ks * rbar * rbar : 0.0;
-    for (uint32_t b : {i, j}) {
-      const double lever = p.radius[b] - 0.5 * overlap;
-      k_tran[b] += kn_eff;
-      k_rot[b] += ks_eff * lever * lever + kr;
-    }
-  }
-  double dt = std::numeric_limits<double>::infinity();
-  for (size_t b = 0; b < p.size(); ++b) {
-    if (p.kind[b] != Kind::grain) continue;
-    const double r = p.radius[b];
-    // A grain with few contacts now may have six soon: never estimate from fewer.
-    const double kr_floor = rolling ? m.ks * 0.25 * r * r : 0.0;
-    const double kt = std::max(k_tran[b], 6.0 * kn_eff);
-    const double kq = std::max(k_rot[b], 6.0 * (ks_eff * r * r + kr_floor));
-    const double mass = s.numerics.mass_scale * p.mass[b];
-    const double inertia = s.numerics.mass_scale * p.inertia[b];
-    dt = std::min({dt, std::sqrt(mass / kt), std::sqrt(inertia / kq)});
-  }
-  return dt;
 }
 
 }  // namespace dem

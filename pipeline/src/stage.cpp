@@ -70,6 +70,7 @@ void apply_numerics(StageRun& run) {
   const bool same_basis = run.input && s.numerics.dt > 0 &&
                           run.input->extras.controller.value("dt_basis", nlohmann::json()) == basis;
   if (!same_basis) s.numerics.dt = factor * critical;
+  s.numerics.sliding_dashpot_fraction = factor;
   run.extras.controller["dt_basis"] = basis;
 }
 
@@ -279,6 +280,15 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
     event["steps"] = run.steps_run;
     event["summary"] = run.summary;
     if (run.energy_closure) event["summary"]["energy_closure"] = *run.energy_closure;
+    if (run.system.numerics.step_cuts > 0) {
+      // The scene densified past the step the stage began with (System::numerics).
+      event["summary"]["step_cuts"] = run.system.numerics.step_cuts;
+      event["summary"]["dt_end_s"] = run.system.numerics.dt;
+      std::fprintf(stderr, "[%s] the sliding dashpots' limit cut the step %llu times, to %.4g s\n",
+                   spec.stage.c_str(),
+                   static_cast<unsigned long long>(run.system.numerics.step_cuts),
+                   run.system.numerics.dt);
+    }
     event["end_utc"] = utc_now();
     event["wall_s"] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
@@ -297,6 +307,8 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
     std::fprintf(stderr, "%s: error: %s\n", spec.executable.c_str(), message.c_str());
     event["status"] = "failed";
     event["error"] = message;
+    // 0: refused before its first step (a bad setting), not stopped on the way.
+    event["steps"] = run.steps_run;
     record_core_sharing(run, event);
     event["end_utc"] = utc_now();
     event["wall_s"] =
@@ -304,7 +316,6 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
     const auto* terminated = dynamic_cast<const Terminated*>(&e);
     if (terminated) {
       event["signal"] = terminated->signal();
-      event["steps"] = run.steps_run;
     }
     // A stage stopped by a signal exits as a process killed by it would.
     const int exit_status = terminated ? 128 + terminated->signal() : 1;
@@ -320,7 +331,6 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
                         {"value", json_number(t.value)},
                         {"limit", json_number(t.limit)},
                         {"detail", t.detail}};
-      event["steps"] = run.steps_run;
       write_diagnostic(spec, run, in_path, out_path, event);
     }
     // Where the output folder itself is missing, that was the error: there is no log to add to.

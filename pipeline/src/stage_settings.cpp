@@ -1,5 +1,8 @@
 #include "dem/pipeline/stage_settings.hpp"
 
+#include <cstdio>
+#include <stdexcept>
+
 #include "dem/pipeline/config.hpp"
 
 namespace dem::pipeline {
@@ -62,6 +65,20 @@ ServoSettings servo_settings(const nlohmann::json& config, const std::string& se
   s.zero_shear_stress = flag_at(config, key("zero_shear_stress"));
   s.record_pressures_pa = numbers_at(config, key("record_pressures"));
   return s;
+}
+
+void require_reachable_equilibrium(const nlohmann::json& config, const std::string& section) {
+  if (number_at(config, "material.beta_n") > 0.0 || number_at(config, "material.beta_s") > 0.0)
+    return;
+  // Sliders dissipate only while they slide; the vibrations of stuck contacts then never
+  // decay (fuzz-scenes: k_s/k_n 0.1 held the unbalanced ratio at 7e-3 for 5e7 steps).
+  char buf[320];
+  std::snprintf(buf, sizeof buf,
+                "material.beta_n = 0 and material.beta_s = 0: no dashpot damps the packing's "
+                "vibrations, so the servo never meets %s.unbalanced_ratio = %g; give the law a "
+                "dashpot (beta_n or beta_s > 0)",
+                section.c_str(), number_at(config, section + ".unbalanced_ratio"));
+  throw std::invalid_argument(buf);
 }
 
 }  // namespace dem::pipeline

@@ -74,6 +74,10 @@ ordered_json summarize(const dem::pipeline::LoadedCheckpoint& checkpoint) {
   out["max_overlap_ratio"] = m.max_overlap_ratio;
   out["mean_unbalanced_ratio"] = m.mean_unbalanced_ratio;
   out["dt"] = checkpoint.system.numerics.dt;
+  // The two stability limits over the contacts touching now (without the estimate's floor of
+  // six partners for the viscous one): where the step stands against each.
+  out["dt_spring_estimate"] = dem::spring_dashpot_time_step(measured);
+  out["dt_sliding_dashpot_limit"] = dem::sliding_dashpot_step_limit(measured);
   out["cell_lengths"] = {checkpoint.system.cell.lengths[0], checkpoint.system.cell.lengths[1],
                          checkpoint.system.cell.lengths[2]};
   out["last_stage"] = last_event_string("stage");
@@ -109,6 +113,8 @@ void print_table(const std::string& path, const ordered_json& s) {
   row("step", text(s["step"]), "");
   row("time", number_text(s["time"], "%.6g"), "s");
   row("time step", number_text(s["dt"], "%.6g"), "s");
+  row("spring estimate", number_text(s["dt_spring_estimate"], "%.6g"), "s");
+  row("sliding dashpot limit", number_text(s["dt_sliding_dashpot_limit"], "%.6g"), "s");
   row("cell",
       number_text(s["cell_lengths"][0], "%.6g") + " x " +
           number_text(s["cell_lengths"][1], "%.6g") + " x " +

@@ -115,5 +115,37 @@ class DashpotShare(unittest.TestCase):
         self.assertTrue(report.share_text(None).startswith("–"))
 
 
+class AbsoluteClosure(unittest.TestCase):
+    class Rows:
+        def __init__(self, **columns):
+            self.columns = ["stage", "segment"] + list(columns)
+            self.data = {k: np.asarray(v, dtype=float) for k, v in columns.items()}
+
+        def __getitem__(self, column):
+            return self.data[column]
+
+    def rows(self, **over):
+        base = dict(kinetic_energy=[1.0, 0.5, 0.25], strain_energy=[2.0, 2.5, 3.0],
+                    boundary_work=[0.0, 1.0, 2.0], slip_heat=[0.0, 0.25, 0.5],
+                    rolling_heat=[0.0, 0.0, 0.125], damping_heat=[0.0, 0.0, 0.5])
+        base.update(over)
+        return self.Rows(**base)
+
+    def test_is_the_balance_between_the_first_and_last_sample_of_the_mask(self):
+        # Delta E = 0.25, heat 1.125, work 2: 0.25 + 1.125 - 2 = -0.625 J
+        rows = self.rows()
+        self.assertAlmostEqual(report.absolute_closure(rows, np.array([True] * 3)), -0.625)
+        # the first two samples only: 0 + 0.25 - 1
+        self.assertAlmostEqual(
+            report.absolute_closure(rows, np.array([True, True, False])), -0.75)
+
+    def test_needs_the_columns_and_two_samples(self):
+        rows = self.rows()
+        del rows.data["damping_heat"]
+        rows.columns.remove("damping_heat")
+        self.assertIsNone(report.absolute_closure(rows, np.array([True] * 3)))
+        self.assertIsNone(report.absolute_closure(self.rows(), np.array([True, False, False])))
+
+
 if __name__ == "__main__":
     unittest.main()

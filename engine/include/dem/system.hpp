@@ -11,6 +11,7 @@
 #include "dem/neighbor_search.hpp"
 #include "dem/particles.hpp"
 #include "dem/thread_balance.hpp"
+#include "dem/time_step.hpp"
 #include "dem/walls.hpp"
 
 namespace dem {
@@ -23,6 +24,14 @@ struct NumericsSettings {
   double mass_scale = 1.0;  // density scaling factor lambda on every mass and inertia
   // Book work and dissipation in System::energy (costs a few per cent of a step).
   bool track_energy = true;
+  // At each rebuild of the neighbour list the step is cut, where it exceeds it, to this
+  // fraction of the sliding dashpots' stability limit over the contacts touching then
+  // (sliding_dashpot_step_limit): a packing that densifies within a stage keeps its viscous
+  // modes stable. The step only ever shrinks, and only at rebuilds, so the cut is the same
+  // whatever the thread count and wherever a run is split. 0 leaves the step alone.
+  double sliding_dashpot_fraction = 0.0;
+  // How many rebuilds cut the step since the scene was made or restored (bookkeeping).
+  uint64_t step_cuts = 0;
 };
 
 class System {
@@ -84,6 +93,9 @@ class System {
   void set_mass_scale(double lambda);
 
   void rebuild();
+  // Cuts numerics.dt to numerics.sliding_dashpot_fraction of the sliding dashpots' limit over
+  // the contacts touching now, where it exceeds it (advance calls it after each rebuild).
+  void hold_step_to_sliding_dashpots();
 
   // Relative speeds, one per thread, to share the work by in place of the measured ones: a
   // test's way to give the threads uneven shares (which never changes a bit). Empty: measured.
@@ -151,12 +163,5 @@ class System {
   uint32_t evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEnergySum& sum,
                           bool sparse);
 };
-
-// Critical time step estimate (s): per grain min(sqrt(m/k_tran), sqrt(I/k_rot)) with
-// dashpot-corrected stiffnesses summed over its contacts (at least six equal-size partners),
-// k_rot = sum(k_s,eff l^2 + k_r). Includes density scaling.
-double critical_time_step(const System& s);
-// k / (sqrt(1 + beta^2) - beta)^2: the stiffness whose undamped limit equals the damped one.
-double dashpot_effective_stiffness(double k, double beta);
 
 }  // namespace dem

@@ -66,5 +66,8 @@ struct ServoSettings {
   std::vector<double> record_pressures_pa;
 };
 ServoSettings servo_settings(const nlohmann::json& config, const std::string& section);
+// Throws std::invalid_argument, naming the settings, where the servo of `section` could never
+// reach its equilibrium criterion: a law without dashpots (beta_n = beta_s = 0).
+void require_reachable_equilibrium(const nlohmann::json& config, const std::string& section);
 
 }  // namespace dem::pipeline

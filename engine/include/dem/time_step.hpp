@@ -1,0 +1,54 @@
+#pragma once
+// The explicit scheme's stability limits: the step estimate a stage starts from, and the bound
+// that the shear dashpots of sliding contacts set on it, refreshed at every rebuild.
+#include <cstdint>
+#include <vector>
+
+namespace dem {
+
+class System;
+
+// k / (sqrt(1 + beta^2) - beta)^2: the stiffness whose undamped limit equals the damped one.
+double dashpot_effective_stiffness(double k, double beta);
+
+// Critical time step estimate (s), the smaller of two per-grain limits, with density scaling:
+//  - the spring-dashpot modes: min(sqrt(m/k_tran), sqrt(I/k_rot)) with dashpot-corrected
+//    stiffnesses summed over the grain's contacts (at least six equal-size partners),
+//    k_rot = sum(k_s,eff l^2 + k_r);
+//  - the viscous modes of sliding contacts: 2 / lambda (sliding_dashpot_step_limit), with
+//    lambda over the same contacts (again at least six equal-size partners).
+double critical_time_step(const System& s);
+// The first of the two alone: the estimate before the viscous modes were bounded.
+double spring_dashpot_time_step(const System& s);
+
+// The viscous modes of sliding contacts. A sliding contact's tangential force is the shear
+// dashpot's -c v_s (Eq 6, c = 2 beta_s sqrt(m_c k_s)) beside a capped spring, and without
+// friction it is the dashpot alone. If all of a grain's contacts slide at once, its spin is
+// damped at up to lambda_spin = sum c l^2 / I and its translation at up to
+// lambda_translation = sum c / m, each over its contacts (exact for Z pebbles in a plane),
+// and the leap-frog step multiplies that mode by 1 - lambda dt: it decays only while
+// lambda dt < 2. Unlike the spring modes, whose stiffnesses sum under a
+// square root, lambda grows with the coordination number itself, so no fixed estimate bounds
+// it in a packing that densifies.
+class SlidingDashpotRates {
+ public:
+  explicit SlidingDashpotRates(const System& s);
+  // A touching pair: particles a and b (a == b for a grain against its own image), overlap
+  // in m. Wall pebbles are fixed: against one, m_c is the grain's mass.
+  void add_contact(uint32_t a, uint32_t b, double overlap);
+  // 2 / max over grains of max(lambda_spin, lambda_translation) (s); +infinity without a
+  // shear dashpot. With `at_least_six`, each grain counts as touching at least six partners
+  // of its own size (6 c r^2 / I), as the spring estimate does.
+  double step_limit(bool at_least_six) const;
+
+ private:
+  const System& system_;
+  double coefficient_;                      // 2 beta_s sqrt(k_s) (sqrt(N/m))
+  std::vector<double> spin_, translation_;  // 1/s, per particle
+};
+
+// 2 / lambda over the contacts touching now, from the neighbour list (no floor): the step the
+// rebuild check holds the scene to (System::numerics.sliding_dashpot_fraction).
+double sliding_dashpot_step_limit(const System& s);
+
+}  // namespace dem
