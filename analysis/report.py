@@ -13,6 +13,7 @@ import csv
 import json
 import math
 import os
+import re
 import sys
 
 import numpy as np
@@ -68,6 +69,14 @@ def event_summary(tables, state, stage):
         if event.get("stage") == stage:
             return event.get("summary") or {}
     return None
+
+
+def findings_engine(text):
+    """The engine whose run a findings file scores: the first `engine `<version>`` it names
+    in its opening paragraph (None where it names none)."""
+    head = text.split("\n\n", 1)[0]
+    match = re.search(r"engine `([0-9a-f]{7,40}(?:-dirty)?)`", head)
+    return match.group(1) if match else None
 
 
 def engine_versions(tables):
@@ -746,10 +755,18 @@ def main():
     findings = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "experiments",
                             f"{experiment}.findings.md")
     if os.path.exists(findings):
+        with open(findings) as f:
+            text = f.read().rstrip()
+        scored = findings_engine(text)
         w("## The paper's findings, one by one")
         w("")
-        with open(findings) as f:
-            w(f.read().rstrip())
+        if scored is None or scored in versions:
+            w(text)
+        else:
+            # Hand-scored numbers of another engine's run would read as this run's.
+            w(f"`experiments/{experiment}.findings.md` scores the run of engine `{scored}`, not "
+              "this one (" + ", ".join(f"`{v}`" for v in versions) + "): it is not repeated "
+              "here. The tables above are this run's.")
         w("")
 
     w("## Figures")

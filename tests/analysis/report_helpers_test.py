@@ -115,6 +115,14 @@ class DashpotShare(unittest.TestCase):
         self.assertTrue(report.share_text(None).startswith("–"))
 
 
+class FindingsEngine(unittest.TestCase):
+    def test_names_the_engine_of_the_opening_paragraph_only(self):
+        text = ("Written by hand against the run of engine `7f76fe3412ad` (seed 1).\n\n"
+                "Later the engine `56a3b5558aae` is mentioned.")
+        self.assertEqual(report.findings_engine(text), "7f76fe3412ad")
+        self.assertIsNone(report.findings_engine("No engine here.\n\nengine `abcdef0`"))
+
+
 class AbsoluteClosure(unittest.TestCase):
     class Rows:
         def __init__(self, **columns):

@@ -43,6 +43,8 @@ BASE = {
     "numerics.threads": 1,
     "consolidation.hold_steps": 200,
     "monotonic.max_strain": 0.01,
+    # Quasi-static (I < 3e-3) at every density scaling drawn below, so no shear is refused.
+    "monotonic.strain_rate": 2.0,
     # A servo that never converges fails within minutes, not the default's hour: 2e7 steps
     # hold the slowest scene seen (beta 0.9, frictionless, densest; more than 3e6 steps).
     "consolidation.max_steps": 20000000,
@@ -97,9 +99,9 @@ def random_scene(rng):
         "material.beta_s": edge(0.0, 0.9),
         "material.dashpot_mode": rng.choice([0, 0, 1, 2, 3]),
         "numerics.dt_factor": 0.8 if rng.random() < 0.6 else rng.uniform(0.1, 0.8),
-        "numerics.density_scaling": 1.0 if rng.random() < 0.7 else 10 ** rng.uniform(0, 2),
+        "numerics.density_scaling": 1.0 if rng.random() < 0.7 else 10 ** rng.uniform(0, 1),
         "numerics.skin_fraction": rng.uniform(0.02, 0.3),
-        "numerics.max_inertial_number": 10 ** rng.uniform(-3, -2),
+        "numerics.max_inertial_number": 10 ** rng.uniform(-2.5, -2),
         "specimen.diameters": diameters,
         "specimen.mass_fractions": fractions,
         "specimen.wall_pebble_diameter": diameters[1],

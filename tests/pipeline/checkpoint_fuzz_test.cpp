@@ -490,8 +490,9 @@ TEST(CheckpointFuzz, DamagedFilesAreRefusedCleanlyOrLoadTheOriginalState) {
   Rng rng(20240611);
   CapturedStderr captured(dir.file("stderr.txt"));
 
-  // 1..8 bytes anywhere, each XORed with a non-zero value.
-  for (int trial = 0; trial < 1500; ++trial) {
+  // 1..8 bytes anywhere, each XORed with a non-zero value. With the cuts and the edits below,
+  // more than 10^4 cases: the practice of the most trusted codes per input class.
+  for (int trial = 0; trial < 8000; ++trial) {
     std::string copy = bytes;
     const size_t flips = 1 + pick(rng, 8);
     for (size_t b = 0; b < flips; ++b)
@@ -500,7 +501,7 @@ TEST(CheckpointFuzz, DamagedFilesAreRefusedCleanlyOrLoadTheOriginalState) {
     tally.run("byte flips", damaged, "trial " + std::to_string(trial));
   }
   // Cut anywhere, from an empty file to one byte short.
-  for (int trial = 0; trial < 300; ++trial) {
+  for (int trial = 0; trial < 1500; ++trial) {
     const size_t length = pick(rng, bytes.size());
     write_bytes(damaged, bytes.substr(0, length));
     tally.run("truncations", damaged, "to " + std::to_string(length) + " bytes");
@@ -560,7 +561,7 @@ TEST(CheckpointFuzz, DamagedFilesAreRefusedCleanlyOrLoadTheOriginalState) {
   const std::string printed = captured.text();
   EXPECT_EQ(printed, "") << "the reader printed to stderr";
   tally.report(*this);
-  EXPECT_GE(tally.total(), 2000);
+  EXPECT_GE(tally.total(), 10000);
   EXPECT_GT(tally.count("byte flips", "refused: state hash mismatch"), 0);
   EXPECT_GT(tally.count("byte flips", "refused: extras hash mismatch"), 0);
   EXPECT_GT(tally.count("truncations", "refused: not openable as HDF5"), 0);

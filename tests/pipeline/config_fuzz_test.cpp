@@ -6,6 +6,7 @@
 
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -190,6 +191,9 @@ void mutate_text(std::string& text, Rng& rng) {
   }
 }
 
+// Cases per fuzz test: 10^4 per input class, the practice of the most trusted codes.
+constexpr int kTrials = 10000;
+
 std::string random_override(Rng& rng) {
   const auto& keys = pl::experiment_schema().keys();
   std::string key = keys[pick(rng, keys.size())].key;
@@ -283,12 +287,12 @@ Outcome run_case(const std::function<json()>& load) {
   return Outcome::config_error;
 }
 
-TEST(ConfigFuzz, ThreeThousandMutationsEndInSuccessOrConfigError) {
+TEST(ConfigFuzz, TenThousandMutationsEndInSuccessOrConfigError) {
   const json valid = json::parse(kValidConfig);
   ASSERT_NO_THROW(pl::resolve(valid));
   Rng rng(20240601);
   int successes = 0, errors = 0;
-  for (int trial = 0; trial < 3000; ++trial) {
+  for (int trial = 0; trial < kTrials; ++trial) {
     json config = valid;
     const std::size_t tree_mutations = pick(rng, 3);
     for (std::size_t m = 0; m < tree_mutations && !config.empty(); ++m) mutate_tree(config, rng);
@@ -308,8 +312,8 @@ TEST(ConfigFuzz, ThreeThousandMutationsEndInSuccessOrConfigError) {
       break;
     }
   }
-  std::cout << "config fuzz (in-test configuration): 3000 cases, " << successes << " valid, "
-            << errors << " ConfigError\n";
+  std::cout << "config fuzz (in-test configuration): " << kTrials << " cases, " << successes
+            << " valid, " << errors << " ConfigError\n";
   RecordProperty("successes", successes);
   RecordProperty("config_errors", errors);
   EXPECT_GT(successes, 100) << "the mutations should leave some configurations valid";
@@ -329,7 +333,7 @@ TEST(ConfigFuzz, QuickExperimentFileMutationsEndInSuccessOrConfigError) {
   const std::string path = (dir / "quick.json").string();
   Rng rng(20240613);
   int successes = 0, errors = 0;
-  for (int trial = 0; trial < 3000; ++trial) {
+  for (int trial = 0; trial < kTrials; ++trial) {
     std::string text = original.str();
     if (pick(rng, 4) == 0) {  // the tree, re-serialised
       json config = valid;
@@ -360,11 +364,92 @@ TEST(ConfigFuzz, QuickExperimentFileMutationsEndInSuccessOrConfigError) {
     }
   }
   std::filesystem::remove_all(dir);
-  std::cout << "config fuzz (experiments/quick.json): 3000 cases, " << successes << " valid, "
-            << errors << " ConfigError\n";
+  std::cout << "config fuzz (experiments/quick.json): " << kTrials << " cases, " << successes
+            << " valid, " << errors << " ConfigError\n";
   RecordProperty("quick_successes", successes);
   RecordProperty("quick_config_errors", errors);
   EXPECT_GT(successes, 100);
+  EXPECT_GT(errors, 1000);
+}
+
+// The --set class alone: a valid configuration with one to four overrides, each a real key
+// (now and then with a stray suffix) given a value of the right kind at the edges of its
+// range, of the wrong kind, or malformed, as a stage's command line would pass them.
+std::string edge_value(Rng& rng) {
+  static const char* const edges[] = {"0",
+                                      "-0.0",
+                                      "1e-300",
+                                      "1e300",
+                                      "-1e300",
+                                      "0.9999999999",
+                                      "1",
+                                      "2",
+                                      "-1",
+                                      "1e-12",
+                                      "12",
+                                      "10000",
+                                      "4294967296",
+                                      "9223372036854775808",
+                                      "-9223372036854775809",
+                                      "0.5",
+                                      "true",
+                                      "false",
+                                      "null",
+                                      "\"pressure\"",
+                                      "\"void_ratio\"",
+                                      "\"\"",
+                                      "[]",
+                                      "[0.3,0.3,0.4]",
+                                      "[1e-4,2e-4,3e-4]",
+                                      "[-1,2,3]",
+                                      "{}",
+                                      "{\"a\":1}",
+                                      "\"1e5\""};
+  if (pick(rng, 3) == 0) {
+    char number[64];
+    std::snprintf(number, sizeof number, "%.17g",
+                  std::ldexp(static_cast<double>(pick(rng, 2000)) / 1000.0 - 1.0,
+                             static_cast<int>(pick(rng, 40)) - 20));
+    return number;
+  }
+  return edges[pick(rng, std::size(edges))];
+}
+
+TEST(OverrideFuzz, TenThousandOverrideSetsEndInSuccessOrConfigError) {
+  const json valid = json::parse(kValidConfig);
+  const auto& keys = pl::experiment_schema().keys();
+  Rng rng(20261224);
+  int successes = 0, errors = 0;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    std::vector<std::string> overrides;
+    const std::size_t count = 1 + pick(rng, 4);
+    for (std::size_t k = 0; k < count; ++k) {
+      if (pick(rng, 4) == 0) {
+        overrides.push_back(random_override(rng));
+        continue;
+      }
+      std::string key = keys[pick(rng, keys.size())].key;
+      if (pick(rng, 20) == 0) key += random_key(rng);
+      overrides.push_back(key + "=" + edge_value(rng));
+    }
+    const Outcome outcome = run_case([&] {
+      json config = valid;
+      for (const std::string& assignment : overrides) pl::apply_override(config, assignment);
+      return pl::resolve(config, "fuzz.json");
+    });
+    (outcome == Outcome::ok ? successes : errors)++;
+    if (::testing::Test::HasFailure()) {
+      std::string all;
+      for (const std::string& o : overrides) all += " --set '" + o + "'";
+      ADD_FAILURE() << "trial " << trial << ":" << all;
+      break;
+    }
+  }
+  std::cout << "override fuzz (--set): " << kTrials << " cases, " << successes << " valid, "
+            << errors << " ConfigError\n";
+  RecordProperty("override_successes", successes);
+  RecordProperty("override_config_errors", errors);
+  EXPECT_GT(successes, 500);
   EXPECT_GT(errors, 1000);
 }
 
