@@ -156,6 +156,17 @@ def monotone(values, decreasing):
     return all(b <= a for a, b in pairs) if decreasing else all(b >= a for a, b in pairs)
 
 
+def damping_rises_past_elastic(ratios, damping):
+    """Damping rises with amplitude from the largest elastic amplitude (G/G_max within
+    ELASTIC_TOLERANCE of 1) on, and every elastic amplitude's damping lies below the first
+    inelastic one's. Within the elastic range the damping is the small-strain one, the same
+    at every amplitude up to the specimen's scatter, so its order there is not a check."""
+    elastic = [k for k, r in enumerate(ratios) if abs(r - 1) <= ELASTIC_TOLERANCE]
+    last = elastic[-1] if elastic else 0
+    above = damping[last + 1:]
+    return monotone(damping[last:], False) and (not above or max(damping[:last + 1]) < above[0])
+
+
 def write_summary(args):
     resolved = resolve(args.config, args.bin)
     branches = plan(resolved)
@@ -195,7 +206,9 @@ def write_summary(args):
          f"{ratios[1]:.4f}"),
         ("G/G_max falls monotonically with amplitude", monotone(ratios, True),
          ", ".join(f"{r:.3f}" for r in ratios)),
-        ("the damping ratio rises monotonically with amplitude", monotone(damping, False),
+        ("the damping ratio rises monotonically with amplitude beyond the elastic ones "
+         f"(G/G_max within {100 * ELASTIC_TOLERANCE:.0f} % of 1)",
+         damping_rises_past_elastic(ratios, damping),
          ", ".join(f"{h:.4f}" for h in damping)),
         ("the pore pressure ratio rises monotonically with amplitude", monotone(pore, False),
          ", ".join(f"{u:.4f}" for u in pore)),

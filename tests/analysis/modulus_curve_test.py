@@ -93,10 +93,13 @@ class TinyModulusCurve(unittest.TestCase):
         self.assertEqual(ratios[0], 1.0)
         # G_max is elastic: the next amplitude's modulus is within 2 %.
         self.assertLess(abs(ratios[1] - 1), 0.02)
-        for name, values, sign in (("G/G_max", ratios, -1), ("damping", damping, +1),
+        # Damping from the last elastic amplitude (the second) on: below it, both amplitudes
+        # give the small-strain damping, the same up to the scatter of 200 grains.
+        for name, values, sign in (("G/G_max", ratios, -1), ("damping", damping[1:], +1),
                                    ("pore pressure ratio", pore, +1)):
             for a, b in zip(values, values[1:]):
                 self.assertGreater(sign * (b - a), 0, f"{name}: {values}")
+        self.assertLess(max(damping[:2]), damping[2])
         self.assertLess(ratios[-1], 0.5)
         self.assertGreater(damping[-1], 0.05)
         self.assertTrue(all(math.isfinite(float(r["G_Pa"])) for r in first))

@@ -107,11 +107,12 @@ def random_scene(rng):
         "specimen.wall_pebble_diameter": diameters[1],
         "specimen.walls": rng.random() < 0.8,
         # A void ratio target above the loosest jammed state of the generation friction (a
-        # frictional gas jams loose, and dem-specimen then stops with the advice to lower it).
-        "specimen.generation_mu": 0.0 if dense else rng.uniform(0.0, 0.1),
-        "specimen.generation_mu_r": 0.0 if dense else rng.uniform(0.0, 0.1),
+        # frictional gas jams loose, and dem-specimen then stops with the advice to lower it:
+        # mu_gen 0.1 with mu_r,gen 0.1 jammed at e 0.82).
+        "specimen.generation_mu": 0.0 if dense else rng.uniform(0.0, 0.05),
+        "specimen.generation_mu_r": 0.0,
         "specimen.generation_target": "pressure" if dense else "void_ratio",
-        "specimen.void_ratio": rng.uniform(0.70, 0.9),
+        "specimen.void_ratio": rng.uniform(0.75, 0.9),
         "numerics.seed": rng.randrange(1, 10**6),
     }
     return s
@@ -252,10 +253,19 @@ def main():
                   f"{r['outcome']}{' ' + r['detail'] if r['detail'] else ''}; max closure "
                   f"{max(closures) if closures else float('nan'):.2g}, {r['seconds']:.0f} s",
                   flush=True)
-    results.sort(key=lambda r: r["index"])
+            # The table so far after every scene: a run stopped early keeps what it found.
+            counts = write_outputs(results, len(scenes), args)
+    print(f"[fuzz-scenes] {counts['summary']}")
+    return 1 if counts["FAIL"] else 0
+
+
+def write_outputs(results, planned, args):
+    """The Markdown table (--table) and results.json of the scenes done; returns the counts."""
+    results = sorted(results, key=lambda r: r["index"])
     counts = {k: sum(r["outcome"] == k for r in results) for k in ("ok", "refused", "FAIL")}
     closures = [s["closure"] for r in results for s in r["stages"] if s["closure"] is not None]
-    lines = [f"{len(results)} scenes (generator seed {args.seed}): {counts['ok']} completed, "
+    done = "" if len(results) == planned else f" of {planned} planned"
+    lines = [f"{len(results)} scenes{done} (generator seed {args.seed}): {counts['ok']} completed, "
              f"{counts['refused']} refused before their first step, {counts['FAIL']} failed; "
              f"largest |energy closure| of a completed stage {max(closures) if closures else 0:.3g} "
              f"(limit {args.closure}).", "",
@@ -272,10 +282,12 @@ def main():
         with open(tmp, "w") as f:
             f.write(text)
         os.replace(tmp, args.table)
-    print(lines[0])
-    with open(os.path.join(args.work, "results.json"), "w") as f:
+    tmp = os.path.join(args.work, "results.json.tmp")
+    with open(tmp, "w") as f:
         json.dump(results, f, indent=1)
-    return 1 if counts["FAIL"] else 0
+    os.replace(tmp, os.path.join(args.work, "results.json"))
+    counts["summary"] = lines[0]
+    return counts
 
 
 if __name__ == "__main__":

@@ -64,6 +64,32 @@ TEST(Determinism, OneAndTwoThreadsGiveIdenticalBits) {
   expect_same_state(one, two);
 }
 
+// The rebuilds that cut the step to the sliding dashpots' bound (here held to 0.3 of it, so
+// that they cut on this packing) cut it the same way on any team.
+TEST(Determinism, StepCutsAtRebuildsGiveIdenticalBits) {
+  const auto run = [](int threads) {
+#ifdef _OPENMP
+    omp_set_num_threads(threads);
+#else
+    (void)threads;
+#endif
+    System s = test::sheared_bench_packing(200.0, 7.5e-8, 3e-6);
+    s.numerics.sliding_dashpot_fraction = 0.3;
+    s.run(400);
+    return s;
+  };
+  const System one = run(1);
+  const System two = run(2);
+#ifdef _OPENMP
+  omp_set_num_threads(omp_get_num_procs());
+#endif
+  EXPECT_GT(one.numerics.step_cuts, 0u);
+  EXPECT_LT(one.numerics.dt, 7.5e-8);
+  EXPECT_EQ(one.numerics.step_cuts, two.numerics.step_cuts);
+  EXPECT_EQ(std::memcmp(&one.numerics.dt, &two.numerics.dt, sizeof(double)), 0);
+  expect_same_state(one, two);
+}
+
 // The threads' shares follow their measured speeds: uneven shares, down to a thread with
 // crossing pairs only, give the same bits as one thread.
 TEST(Determinism, UnevenThreadSharesGiveIdenticalBits) {
