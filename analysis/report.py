@@ -71,6 +71,21 @@ def event_summary(tables, state, stage):
     return None
 
 
+def end_words(summary):
+    """How the cyclic stage ended (its summary's `end`), in words; engines before cyclic.end
+    recorded none and ended on the count of cycles."""
+    end = summary.get("end", "cycles")
+    if end == "residual_strain":
+        return (f"τ = 0 past γ = {100 * summary.get('end_strain_target', float('nan')):.1f} % "
+                "after initial liquefaction, cyclic.end 'residual_strain'")
+    if end == "max_cycles":
+        return ("cyclic.max_cycles, before τ = 0 past cyclic.end_strain "
+                f"({100 * summary.get('end_strain_target', float('nan')):.1f} %) was reached")
+    if end == "liquefaction":
+        return "initial liquefaction, cyclic.stop_at_liquefaction"
+    return "the count of cycles, cyclic.end 'cycles'"
+
+
 def findings_engine(text):
     """The engine whose run a findings file scores: the first `engine `<version>`` it names
     in its opening paragraph (None where it names none)."""
@@ -569,7 +584,8 @@ def main():
         summary_rows.append(("p′₀ (Pa) / τ_amp (kPa) / CSR",
                              f"{p0:.0f} / {amplitude * KPA:.2f} / {amplitude / p0:.3f}",
                              "100 kPa / 25 kPa / 0.25"))
-        summary_rows.append(("cycles of cyclic shear", str(cycles), "10"))
+        summary_rows.append((f"cycles of cyclic shear (the stage's end: {end_words(summary)})",
+                             str(cycles), "10 (the count of cycles)"))
         summary_rows.append(("residual strain at [a]", pct(residual_a), "−5.1 %"))
         if liq["initial"] is not None:
             k = liq["initial"]

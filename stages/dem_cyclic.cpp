@@ -65,7 +65,8 @@ void stress_controlled(StageRun& run, const CyclicStart& start) {
   System& s = run.system;
   const CyclicSettings& set = start.section;
   const double p0 = start.p0;
-  const int64_t cycles = set.cycles;
+  // The residual-strain end runs until [a] is reached, up to its own cycle limit.
+  const int64_t cycles = set.end_on_residual_strain ? set.max_cycles : set.cycles;
   const ShearRateControl& rate = set.rate;
   const double csr = set.csr;
   const double max_strain = set.max_strain;
@@ -93,6 +94,10 @@ void stress_controlled(StageRun& run, const CyclicStart& start) {
   int64_t strain_limited = 0;  // half-cycles ended by cyclic.max_strain
   bool stopped_at_strain_limit = false;
   bool stopped_at_liquefaction = false;
+  // The residual-strain end: armed by a reversal at -tau_amp after initial liquefaction, it
+  // reads the strain where tau next returns to 0.
+  bool watching_zero = false;
+  std::string end = set.end_on_residual_strain ? "max_cycles" : "cycles";
   // The inertial mode sets its first rate from the first sample, after the first forces.
   if (!rate.inertial)
     set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate.max_rate_per_s}, true);
@@ -112,9 +117,18 @@ void stress_controlled(StageRun& run, const CyclicStart& start) {
       if (set.stop_at_liquefaction && liquefaction_cycle >= 0) {
         // Where a study needs only the cycles to liquefaction, the rest would be wasted time.
         stopped_at_liquefaction = true;
+        end = "liquefaction";
         loop.sample();
         set_rates(s, BoundaryRates{}, true);
         done = true;
+      } else if (watching_zero && st.tau >= 0.0) {
+        watching_zero = false;
+        if (gamma <= set.end_strain) {
+          end = "residual_strain";
+          loop.sample();
+          set_rates(s, BoundaryRates{}, true);
+          done = true;
+        }
       } else if (unloading_to_zero) {
         if (st.tau >= 0.0 || strain_limit) {
           if (strain_limit) stopped_at_strain_limit = true;
@@ -133,6 +147,8 @@ void stress_controlled(StageRun& run, const CyclicStart& start) {
                              {"p", st.p},
                              {"strain_limited", strain_limit}});
         loop.sample();
+        watching_zero =
+            set.end_on_residual_strain && direction < 0 && !strain_limit && liquefaction_cycle >= 0;
         direction = -direction;
         if (completed >= cycles) unloading_to_zero = true;
         const double new_rate = loop.controlled_shear_rate(rate, loop.last().p);
@@ -149,15 +165,23 @@ void stress_controlled(StageRun& run, const CyclicStart& start) {
     }
     loop.advance();
   }
-  finish_cyclic(run, loop, rate,
-                {{"control", "stress"},
-                 {"cycles", completed},
-                 {"half_cycles_to_initial_liquefaction", liquefaction_cycle},
-                 {"double_amplitude_strain", gamma_max - gamma_min},
-                 {"reversals", reversals},
-                 {"strain_limited_half_cycles", strain_limited},
-                 {"final_unloading_stopped_at_strain_limit", stopped_at_strain_limit},
-                 {"stopped_at_liquefaction", stopped_at_liquefaction}});
+  if (end == "max_cycles")
+    std::fprintf(stderr,
+                 "[cyclic] warning: cyclic.end 'residual_strain': no tau = 0 after a reversal at "
+                 "-tau_amp reached gamma <= cyclic.end_strain = %g within cyclic.max_cycles = "
+                 "%lld cycles; the stage ended at tau = 0 after them (summary end 'max_cycles')\n",
+                 set.end_strain, static_cast<long long>(cycles));
+  nlohmann::json summary = {{"control", "stress"},
+                            {"end", end},
+                            {"cycles", completed},
+                            {"half_cycles_to_initial_liquefaction", liquefaction_cycle},
+                            {"double_amplitude_strain", gamma_max - gamma_min},
+                            {"reversals", reversals},
+                            {"strain_limited_half_cycles", strain_limited},
+                            {"final_unloading_stopped_at_strain_limit", stopped_at_strain_limit},
+                            {"stopped_at_liquefaction", stopped_at_liquefaction}};
+  if (set.end_on_residual_strain) summary["end_strain_target"] = set.end_strain;
+  finish_cyclic(run, loop, rate, std::move(summary));
 }
 
 nlohmann::json loop_record(int64_t cycle, const LoopMeasures& m, double p, double p0) {

@@ -53,6 +53,13 @@ add_test(NAME e2e.fuzz_scenes
                  --jobs 2)
 set_tests_properties(e2e.fuzz_scenes PROPERTIES LABELS e2e TIMEOUT 900 RUN_SERIAL TRUE
                      ENVIRONMENT ${dem_test_environment})
+# dem-cyclic's ends of control 'stress': the count of cycles, the residual strain of [a], and
+# the cycle limit of the latter (tiny, seconds).
+add_test(NAME e2e.cyclic_end
+         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/e2e/cyclic_end_test.py
+                 ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(e2e.cyclic_end PROPERTIES LABELS e2e TIMEOUT 300
+                     ENVIRONMENT ${dem_test_environment})
 dem_test_folder(analysis_tests analysis dem_pipeline dem_analysis)
 # The analysis tests run the tools and the stages as programs.
 if(TARGET analysis_tests)

@@ -741,6 +741,25 @@ Schema build_experiment_schema() {
       .at_least(0)
       .at_most(100000)
       .default_to(0);
+  s.add("cyclic.end", ValueType::string,
+        "where control 'stress' ends (text): 'cycles' at tau = 0 after cyclic.cycles cycles "
+        "(the paper's protocol); 'residual_strain' after initial liquefaction, at the first "
+        "tau = 0 after a reversal at -tau_amp where gamma_zx is at or below cyclic.end_strain "
+        "(the paper's [a] as a state), or after cyclic.max_cycles cycles if that never comes")
+      .one_of({"cycles", "residual_strain"})
+      .default_to("cycles");
+  s.add("cyclic.end_strain", ValueType::number,
+        "with end 'residual_strain': the engineering shear strain at or below which tau = 0 "
+        "after a reversal at -tau_amp ends the stage (fraction; -0.036, the near edge of the "
+        "paper's -5.1 +- 1.5 %)")
+      .at_least(-1)
+      .less_than(0)
+      .default_to(-0.036);
+  s.add("cyclic.max_cycles", ValueType::integer,
+        "with end 'residual_strain': the cycles after which the stage ends at tau = 0 all the "
+        "same, its summary's end then 'max_cycles' (count)")
+      .at_least(1)
+      .default_to(40);
   s.add("cyclic.stop_at_liquefaction", ValueType::boolean,
         "end the stage at initial liquefaction, the first check with p' < 0.05 p0, instead of "
         "after the cycles (true or false)")

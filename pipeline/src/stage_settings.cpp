@@ -44,6 +44,9 @@ CyclicSettings cyclic_settings(const nlohmann::json& config) {
   s.cycles = integer_at(config, "cyclic.cycles");
   s.samples_per_cycle = integer_at(config, "cyclic.samples_per_cycle");
   s.stop_at_liquefaction = flag_at(config, "cyclic.stop_at_liquefaction");
+  s.end_on_residual_strain = string_at(config, "cyclic.end") == "residual_strain";
+  s.end_strain = number_at(config, "cyclic.end_strain");
+  s.max_cycles = integer_at(config, "cyclic.max_cycles");
   s.rate = shear_rate_control(config, "cyclic");
   return s;
 }

@@ -115,6 +115,15 @@ class DashpotShare(unittest.TestCase):
         self.assertTrue(report.share_text(None).startswith("–"))
 
 
+class EndWords(unittest.TestCase):
+    def test_each_end_is_named_with_its_setting(self):
+        self.assertIn("count of cycles", report.end_words({}))
+        self.assertIn("-3.6 %", report.end_words({"end": "residual_strain",
+                                                  "end_strain_target": -0.036}))
+        self.assertIn("cyclic.max_cycles", report.end_words({"end": "max_cycles",
+                                                             "end_strain_target": -0.036}))
+
+
 class FindingsEngine(unittest.TestCase):
     def test_names_the_engine_of_the_opening_paragraph_only(self):
         text = ("Written by hand against the run of engine `7f76fe3412ad` (seed 1).\n\n"

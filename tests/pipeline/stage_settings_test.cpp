@@ -33,6 +33,9 @@ json settings_config() {
                  {"cycles", 4},
                  {"samples_per_cycle", 40},
                  {"stop_at_liquefaction", true},
+                 {"end", "residual_strain"},
+                 {"end_strain", -0.05},
+                 {"max_cycles", 12},
                  {"strain_rate", 2.5},
                  {"rate_mode", "inertial"},
                  {"target_inertial_number", 1e-4},
@@ -60,6 +63,9 @@ TEST(StageSettings, EachFieldIsItsResolvedKey) {
   EXPECT_EQ(cyclic.cycles, 4);
   EXPECT_EQ(cyclic.samples_per_cycle, 40);
   EXPECT_TRUE(cyclic.stop_at_liquefaction);
+  EXPECT_TRUE(cyclic.end_on_residual_strain);
+  EXPECT_EQ(cyclic.end_strain, -0.05);
+  EXPECT_EQ(cyclic.max_cycles, 12);
   EXPECT_TRUE(cyclic.rate.inertial);
   EXPECT_EQ(cyclic.rate.max_rate_per_s, 2.5);
   EXPECT_EQ(cyclic.rate.target_inertial, 1e-4);

@@ -41,6 +41,11 @@ struct CyclicSettings {
   int64_t cycles = 0;             // full cycles to run
   int64_t samples_per_cycle = 0;  // extra samples per cycle (0: only the sample interval)
   bool stop_at_liquefaction = false;
+  // cyclic.end 'residual_strain': after initial liquefaction, end at the first tau = 0 after a
+  // reversal at -tau_amp where gamma <= end_strain, or after max_cycles cycles.
+  bool end_on_residual_strain = false;
+  double end_strain = 0.0;  // fraction, negative
+  int64_t max_cycles = 0;   // count
   ShearRateControl rate;
 };
 CyclicSettings cyclic_settings(const nlohmann::json& config);

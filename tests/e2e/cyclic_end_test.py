@@ -1,0 +1,96 @@
+#!/usr/bin/env python3
+"""dem-cyclic's two ends of control 'stress' on the tiny experiment (200 grains, run by CTest
+with Debian's python3):
+
+  - cyclic.end 'cycles' (the default, the paper's protocol): tau = 0 after cyclic.cycles;
+  - cyclic.end 'residual_strain': after initial liquefaction, the first tau = 0 after a
+    reversal at -tau_amp where gamma_zx <= cyclic.end_strain, with |tau| there within 5 % of
+    tau_amp; when that never comes, tau = 0 after cyclic.max_cycles, a warning on stderr and
+    the summary's end 'max_cycles'.
+
+Usage: cyclic_end_test.py SOURCE_DIR BIN_DIR
+"""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+
+SOURCE = BIN = None  # set from the command line
+
+
+def run(*args):
+    done = subprocess.run([os.path.join(BIN, args[0])] + list(args[1:]), capture_output=True,
+                          text=True)
+    if done.returncode != 0:
+        raise AssertionError(f"{' '.join(args)} failed: {done.stderr.strip()[-400:]}")
+    return done
+
+
+def last_event(events):
+    with open(events) as f:
+        return json.loads(f.read().splitlines()[-1])
+
+
+class CyclicEnd(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.scratch = tempfile.TemporaryDirectory(prefix="cyclic_end_test_")
+        cls.dir = cls.scratch.name
+        cls.config = os.path.join(SOURCE, "experiments", "tiny.json")
+        specimen = os.path.join(cls.dir, "specimen.h5")
+        cls.consolidated = os.path.join(cls.dir, "consolidated.h5")
+        run("dem-specimen", "--config", cls.config, "--out", specimen)
+        run("dem-consolidate", "--config", cls.config, "--in", specimen, "--out",
+            cls.consolidated)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.scratch.cleanup()
+
+    def cyclic(self, name, *settings):
+        out = os.path.join(self.dir, name + ".h5")
+        events = os.path.join(self.dir, name + ".jsonl")
+        sets = []
+        for s in settings:
+            sets += ["--set", s]
+        done = run("dem-cyclic", "--config", self.config, "--in", self.consolidated, "--out",
+                   out, "--events", events, *sets)
+        state = json.loads(run("dem-inspect", out, "--json").stdout)
+        return last_event(events)["summary"], state, done.stderr
+
+    def test_the_default_end_is_the_count_of_cycles(self):
+        summary, _, _ = self.cyclic("count")
+        self.assertEqual(summary["end"], "cycles")
+        self.assertEqual(summary["cycles"], 2)  # tiny.json's cyclic.cycles
+        self.assertNotIn("end_strain_target", summary)
+
+    def test_the_residual_strain_end_stops_at_tau_zero_past_the_threshold(self):
+        # CSR 0.45: tiny liquefies in its third cycle (at 0.25 it does not within 20)
+        summary, state, _ = self.cyclic("residual", 'cyclic.end="residual_strain"',
+                                        "cyclic.end_strain=-0.004", "cyclic.max_cycles=20",
+                                        "cyclic.csr=0.45")
+        self.assertEqual(summary["end"], "residual_strain")
+        self.assertEqual(summary["end_strain_target"], -0.004)
+        self.assertGreaterEqual(summary["half_cycles_to_initial_liquefaction"], 0)
+        self.assertLessEqual(summary["residual_strain"], -0.004)
+        self.assertLess(summary["cycles"], 20)
+        # tau_amp = CSR p'0 = 0.45 x 100 kPa
+        self.assertLessEqual(abs(state["tau"]), 0.05 * 0.45 * 1e5)
+        # the last reversal before the end was at -tau_amp, not at the strain cap
+        last = summary["reversals"][-1]
+        self.assertLess(last["tau"], 0)
+        self.assertFalse(last["strain_limited"])
+
+    def test_a_threshold_never_reached_ends_after_max_cycles_with_a_warning(self):
+        summary, _, stderr = self.cyclic("limit", 'cyclic.end="residual_strain"',
+                                         "cyclic.end_strain=-0.9", "cyclic.max_cycles=3")
+        self.assertEqual(summary["end"], "max_cycles")
+        self.assertEqual(summary["cycles"], 3)
+        self.assertIn("cyclic.max_cycles = 3", stderr)
+
+
+if __name__ == "__main__":
+    SOURCE, BIN = sys.argv[1], sys.argv[2]
+    unittest.main(argv=sys.argv[:1])
