@@ -17,8 +17,10 @@ bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
 }
 
+// hold_fraction: System::numerics.sliding_dashpot_fraction (0: the step is never cut).
 System sheared_run(int threads, int steps, const std::vector<double>& speeds = {},
-                   System::PairSweep sweep = System::PairSweep::by_live_share) {
+                   System::PairSweep sweep = System::PairSweep::by_live_share,
+                   double hold_fraction = 0.0) {
 #ifdef _OPENMP
   omp_set_num_threads(threads);
 #else
@@ -29,6 +31,7 @@ System sheared_run(int threads, int steps, const std::vector<double>& speeds = {
   System s = test::sheared_bench_packing(200.0, 7.5e-8, 3e-6);
   s.fixed_thread_speeds = speeds;
   s.pair_sweep = sweep;
+  s.numerics.sliding_dashpot_fraction = hold_fraction;
   s.run(steps);
   return s;
 }
@@ -67,19 +70,8 @@ TEST(Determinism, OneAndTwoThreadsGiveIdenticalBits) {
 // The rebuilds that cut the step to the sliding dashpots' bound (here held to 0.3 of it, so
 // that they cut on this packing) cut it the same way on any team.
 TEST(Determinism, StepCutsAtRebuildsGiveIdenticalBits) {
-  const auto run = [](int threads) {
-#ifdef _OPENMP
-    omp_set_num_threads(threads);
-#else
-    (void)threads;
-#endif
-    System s = test::sheared_bench_packing(200.0, 7.5e-8, 3e-6);
-    s.numerics.sliding_dashpot_fraction = 0.3;
-    s.run(400);
-    return s;
-  };
-  const System one = run(1);
-  const System two = run(2);
+  const System one = sheared_run(1, 400, {}, System::PairSweep::by_live_share, 0.3);
+  const System two = sheared_run(2, 400, {}, System::PairSweep::by_live_share, 0.3);
 #ifdef _OPENMP
   omp_set_num_threads(omp_get_num_procs());
 #endif
