@@ -23,7 +23,7 @@ void consolidate(StageRun& run) {
   System& s = run.system;
   apply_numerics(run);
   const ServoSettings servo = servo_settings(run.config, sec);
-  require_reachable_equilibrium(run.config, sec);
+  require_reachable_equilibrium(run.config, sec, "material.mu");
   const LoopSettings numerics = loop_settings(run.config);
   const double target = servo.p_target_pa;
   const double tolerance = servo.tolerance;

@@ -189,7 +189,7 @@ void generate(StageRun& run) {
   const uint64_t relax_steps = static_cast<uint64_t>(integer_at(c, "specimen.relax_steps"));
   // The generation's pressure hold uses the consolidation's servo.
   const ServoSettings hold = servo_settings(c, "consolidation");
-  if (to_pressure) require_reachable_equilibrium(c, "consolidation");
+  if (to_pressure) require_reachable_equilibrium(c, "consolidation", "specimen.generation_mu");
   const LoopSettings numerics = loop_settings(c);
   SplitMix64 rng{static_cast<uint64_t>(integer_at(c, "numerics.seed"))};
 

@@ -119,6 +119,9 @@ struct Output {
   vm slip, rolling_slip;
   vm released;  // apart now after touching, with a release impulse in `force`
   vd slip_heat, rolling_heat, damping_heat;  // J (Track only)
+  // Track with dashpots: the dashpots' force on particle 2 (N; 1 gets minus it) and its moments
+  // on each particle (N m), which the ledger's centred-velocity term needs (System).
+  V3 damp_force, damp_moment1, damp_moment2;
 };
 
 // The law's constants as a batch kernel needs them.
@@ -278,11 +281,17 @@ DEM_INLINE void evaluate(const Coefficients& k, double dt_s, const Input& in, Ou
   if constexpr (Track) {
     out.slip_heat = slip_heat;
     out.rolling_heat = rolling_heat;
+    // The dashpots' work at the velocities the force was computed from (half a step old);
+    // System adds the rest of the step's half (ContactLaw::evaluate).
     out.damping_heat =
-        Dashpots ? -fma(fn_damp, centred,
-                        fma(fn_boundary_damp, normal_rate, dot(fs_damp, shear_velocity))) *
-                       dt
+        Dashpots ? -fma(fn_damp + fn_boundary_damp, normal_rate, dot(fs_damp, shear_velocity)) * dt
                  : vd{};
+    if constexpr (Dashpots) {
+      out.damp_force = fma(n, fn_damp + fn_boundary_damp, fs_damp);
+      const V3 qd = cross(n, fs_damp);
+      out.damp_moment1 = qd * -l1;
+      out.damp_moment2 = qd * -l2;
+    }
   }
   out.normal = n;
   out.normal_spring = fn_spring;

@@ -844,6 +844,13 @@ uint32_t System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, Pa
       store_column(column.z.data(), pair, a.z, count, full);
     };
     const V3 force = kept(out.force), moment1 = kept(out.moment1), moment2 = kept(out.moment2);
+    constexpr bool ledger_dashpots = Track && Law::has_dashpots;
+    V3 damp_force, damp_moment1, damp_moment2;
+    if constexpr (ledger_dashpots) {
+      damp_force = kept(out.damp_force);
+      damp_moment1 = kept(out.damp_moment1);
+      damp_moment2 = kept(out.damp_moment2);
+    }
     put(pl.shear_force, kept(out.shear_force));
     put(pl.rolling_moment, kept(out.rolling_moment));
     put(pl.normal, kept(out.normal));
@@ -864,6 +871,19 @@ uint32_t System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, Pa
         s[0].torque = Vec3(lane[3][l], lane[4][l], lane[5][l]);
         s[1].force = Vec3(lane[0][l], lane[1][l], lane[2][l]);
         s[1].torque = Vec3(lane[6][l], lane[7][l], lane[8][l]);
+      }
+      if constexpr (ledger_dashpots) {
+        const vd* damp_parts[] = {&damp_force.x,   &damp_force.y,   &damp_force.z,
+                                  &damp_moment1.x, &damp_moment1.y, &damp_moment1.z,
+                                  &damp_moment2.x, &damp_moment2.y, &damp_moment2.z};
+        for (int q = 0; q < 9; ++q) store(lane[q], *damp_parts[q]);
+        for (int l = 0; l < count; ++l) {
+          PairList::Share* s = &damp_share[2 * (static_cast<uint32_t>(pair[l]) - first_crossing)];
+          s[0].force = Vec3(-lane[0][l], -lane[1][l], -lane[2][l]);
+          s[0].torque = Vec3(lane[3][l], lane[4][l], lane[5][l]);
+          s[1].force = Vec3(lane[0][l], lane[1][l], lane[2][l]);
+          s[1].torque = Vec3(lane[6][l], lane[7][l], lane[8][l]);
+        }
       }
     }
     const vm new_flags = (out.released & int64_t{pair_released}) |
@@ -890,6 +910,19 @@ uint32_t System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, Pa
         torque_sum[a] += m1[l];
         force_sum[b] += f[l];
         torque_sum[b] += m2[l];
+      }
+      if constexpr (ledger_dashpots) {
+        const LaneQuads df(damp_force), dm1(damp_moment1), dm2(damp_moment2);
+        vq* damp_force_sum = reinterpret_cast<vq*>(inner_damp_force.data());
+        vq* damp_torque_sum = reinterpret_cast<vq*>(inner_damp_torque.data());
+        for (uint32_t bits = touching; bits; bits &= bits - 1) {
+          const int l = __builtin_ctz(bits);
+          const uint32_t a = static_cast<uint32_t>(h.i[l]), b = static_cast<uint32_t>(h.j[l]);
+          damp_force_sum[a] -= df[l];
+          damp_torque_sum[a] += dm1[l];
+          damp_force_sum[b] += df[l];
+          damp_torque_sum[b] += dm2[l];
+        }
       }
     }
     if constexpr (Track) {
@@ -1024,6 +1057,18 @@ void System::compute_forces_with(const Law& law) {
     return item_live[item] != UINT32_MAX &&
            static_cast<double>(item_live[item]) < sparse_live_share * pairs_in_item;
   };
+  constexpr bool ledger_dashpots = Track && Law::has_dashpots;
+  if constexpr (ledger_dashpots) {
+    if (damp_share_version != list_version || damp_share.size() != pl.share.size()) {
+      damp_share.assign(pl.share.size(), PairList::Share{Vec3::Zero(), Vec3::Zero()});
+      damp_share_version = list_version;
+    }
+    inner_damp_force.resize(p.size());
+    inner_damp_torque.resize(p.size());
+    damp_power_change.resize(p.size());
+  } else {
+    damp_share_version = UINT64_MAX;
+  }
   const bool parallel = run_parallel();
   const int planned_team = parallel ? largest_team() : 1;
   plan_thread_shares(planned_team);
@@ -1036,8 +1081,10 @@ void System::compute_forces_with(const Law& law) {
     const ThreadShare share = share_of(thread, team_size());
     for (uint32_t b = share.block_begin; b < share.block_end; ++b) {
       // Inner pairs: straight onto the particles of the block, in pair order.
-      for (uint32_t i = pl.particle_begin[b]; i < pl.particle_begin[b + 1]; ++i)
+      for (uint32_t i = pl.particle_begin[b]; i < pl.particle_begin[b + 1]; ++i) {
         inner_force[i] = inner_torque[i] = PaddedSum{};
+        if constexpr (ledger_dashpots) inner_damp_force[i] = inner_damp_torque[i] = PaddedSum{};
+      }
       const uint32_t pb = pl.pair_begin[b], pe = pl.pair_begin[b + 1];
       item_live[b] = evaluate_pairs<Track, true>(law, pb, pe, item_energy[b], sparse(b, pe - pb));
     }
@@ -1065,6 +1112,12 @@ void System::compute_forces_with(const Law& law) {
     const PaddedSum* const inner_t = inner_torque.data();
     Vec3* const force = p.force.data();
     Vec3* const torque = p.torque.data();
+    const PairList::Share* const damp_shares = damp_share.data();
+    const PaddedSum* const inner_df = inner_damp_force.data();
+    const PaddedSum* const inner_dt = inner_damp_torque.data();
+    const double* const inv_mass = p.inv_mass.data();
+    const double* const inv_inertia = p.inv_inertia.data();
+    double* const power_change = damp_power_change.data();
     // Particle i's inner sum plus its shares in slot order. With only_own it gives up (false)
     // at the first share that another thread may still be writing, before reading it: one
     // pass over the slots where a test first and the sum after took two.
@@ -1081,6 +1134,16 @@ void System::compute_forces_with(const Law& law) {
       }
       force[i] = f;
       torque[i] = t;
+      if constexpr (ledger_dashpots) {
+        const double* dfi = inner_df[i].v;
+        const double* dti = inner_dt[i].v;
+        Vec3 df(dfi[0], dfi[1], dfi[2]), dm(dti[0], dti[1], dti[2]);
+        for (uint32_t s = offset[i]; s < end; ++s) {
+          df += damp_shares[slot[s]].force;
+          dm += damp_shares[slot[s]].torque;
+        }
+        power_change[i] = df.dot(f) * inv_mass[i] + dm.dot(t) * inv_inertia[i];
+      }
       return true;
     };
     std::vector<uint32_t>& shared = border_particles[thread].index;
@@ -1104,6 +1167,17 @@ void System::compute_forces_with(const Law& law) {
     energy.rolling_slip += total.rolling;
     energy.damping += total.damping;
     energy.boundary_work += total.work;
+  }
+  if constexpr (ledger_dashpots) {
+    // The pairs booked the dashpots' work at the velocities the forces were computed from,
+    // half a step old; the leap-frog's energy moves at the velocities of this step's instant,
+    // v + (dt/2) F/m and w + (dt/2) T/I, and the difference is, summed over the particles,
+    // (dt/2) (F_d . F / m + M_d . T / I) dt. Without it the ledger over-booked the heat of a
+    // strong dashpot by a part lambda dt / 2 of it, with lambda the rate at which the dashpots
+    // damp the particle. Added in particle order, whatever the threads.
+    double change = 0.0;
+    for (size_t i = 0; i < p.size(); ++i) change += damp_power_change[i];
+    energy.damping -= 0.5 * numerics.dt * numerics.dt * change;
   }
   for (Wall& wall : walls.list) {
     Vec3 f = Vec3::Zero();

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include "dem/material.hpp"
 #include "dem/pipeline/config.hpp"
 
 namespace dem::pipeline {
@@ -70,17 +71,37 @@ ServoSettings servo_settings(const nlohmann::json& config, const std::string& se
   return s;
 }
 
-void require_reachable_equilibrium(const nlohmann::json& config, const std::string& section) {
-  if (number_at(config, "material.beta_n") > 0.0 || number_at(config, "material.beta_s") > 0.0)
-    return;
+void require_reachable_equilibrium(const nlohmann::json& config, const std::string& section,
+                                   const std::string& friction_key) {
+  const double beta_n = number_at(config, "material.beta_n");
+  const double beta_s = number_at(config, "material.beta_s");
+  const int mode = static_cast<int>(integer_at(config, "material.dashpot_mode"));
+  const double mu = number_at(config, friction_key);
+  // Without friction every contact slides, and these modes cut the shear dashpot then.
+  const bool cut_while_sliding = static_cast<DashpotMode>(mode) == DashpotMode::slip_cut ||
+                                 static_cast<DashpotMode>(mode) == DashpotMode::no_tension_slip_cut;
+  const bool shear_dashpot_acts = beta_s > 0.0 && (!cut_while_sliding || mu > 0.0);
+  if (beta_n > 0.0 || shear_dashpot_acts) return;
   // Sliders dissipate only while they slide; the vibrations of stuck contacts then never
-  // decay (fuzz-scenes: k_s/k_n 0.1 held the unbalanced ratio at 7e-3 for 5e7 steps).
-  char buf[320];
-  std::snprintf(buf, sizeof buf,
-                "material.beta_n = 0 and material.beta_s = 0: no dashpot damps the packing's "
-                "vibrations, so the servo never meets %s.unbalanced_ratio = %g; give the law a "
-                "dashpot (beta_n or beta_s > 0)",
-                section.c_str(), number_at(config, section + ".unbalanced_ratio"));
+  // decay (fuzz-scenes: k_s/k_n 0.1 held the unbalanced ratio at 7e-3 for 5e7 steps), and a
+  // law with no force that dissipates settles only by the integrator's own error (a
+  // frictionless generation with beta_n 0 and the shear dashpot cut lost all its kinetic
+  // energy unbooked: energy closure 1.0).
+  char buf[480];
+  if (beta_s > 0.0)
+    std::snprintf(buf, sizeof buf,
+                  "material.beta_n = 0, and material.beta_s = %g never acts: material.dashpot_mode "
+                  "= %d cuts the shear dashpot while a contact slides, and with %s = 0 every "
+                  "contact slides, so the servo never meets %s.unbalanced_ratio = %g; give the law "
+                  "a normal dashpot (beta_n > 0), dashpot_mode 0 or 1, or friction",
+                  beta_s, mode, friction_key.c_str(), section.c_str(),
+                  number_at(config, section + ".unbalanced_ratio"));
+  else
+    std::snprintf(buf, sizeof buf,
+                  "material.beta_n = 0 and material.beta_s = 0: no dashpot damps the packing's "
+                  "vibrations, so the servo never meets %s.unbalanced_ratio = %g; give the law a "
+                  "dashpot (beta_n or beta_s > 0)",
+                  section.c_str(), number_at(config, section + ".unbalanced_ratio"));
   throw std::invalid_argument(buf);
 }
 

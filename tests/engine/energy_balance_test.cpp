@@ -33,6 +33,10 @@ Balance run_and_balance(System& s, int steps) {
 // 1.04 x the estimate, is not for the rotational mode of this law).
 constexpr double stable_dt = 0.8 * 7.27683e-08;
 
+// The sheared packing's closure is the integration error of the springs (their force moves on
+// the velocity half a step old, the kinetic energy on the step's instant): -3.1e-3 of the work
+// at this step, -1.0e-3 at half of it and -3.9e-4 at a quarter, measured. The dashpots' heat
+// is booked at the step's instant and is the small-step limit already (below).
 TEST(EnergyBalance, LeesEdwardsShearClosesToTheWork) {
   System s = test::sheared_bench_packing(10.0, stable_dt);
   const Balance b = run_and_balance(s, 1000);
@@ -40,7 +44,7 @@ TEST(EnergyBalance, LeesEdwardsShearClosesToTheWork) {
   EXPECT_GT(s.energy.slip, 0.0);
   EXPECT_GT(s.energy.rolling_slip, 0.0);
   EXPECT_GT(s.energy.damping, 0.0);
-  EXPECT_LT(std::abs(b.closure()), 2e-3 * b.work)
+  EXPECT_LT(std::abs(b.closure()), 4e-3 * b.work)
       << "work " << b.work << " heat " << b.heat << " mechanical change " << b.mechanical_change;
 }
 
@@ -48,7 +52,19 @@ TEST(EnergyBalance, ReversedShearStillDoesPositiveWork) {
   System s = test::sheared_bench_packing(-10.0, stable_dt);
   const Balance b = run_and_balance(s, 1000);
   EXPECT_GT(b.work, 0.0);
-  EXPECT_LT(std::abs(b.closure()), 2e-3 * b.work);
+  EXPECT_LT(std::abs(b.closure()), 4e-3 * b.work);
+}
+
+TEST(EnergyBalance, DashpotHeatIsTheSmallStepLimitAndTheClosureConverges) {
+  // The same 75 us of shear at the step and at half of it. Measured: the dashpot heat moves by
+  // 1.3e-4 of itself (booked at the force's own half-step-old velocities alone it was 0.85 %
+  // above the limit at this step, a part lambda dt / 2 of it), and the closure falls to a third.
+  System coarse = test::sheared_bench_packing(10.0, stable_dt);
+  const Balance c = run_and_balance(coarse, 1000);
+  System fine = test::sheared_bench_packing(10.0, 0.5 * stable_dt);
+  const Balance f = run_and_balance(fine, 2000);
+  EXPECT_NEAR(coarse.energy.damping / fine.energy.damping, 1.0, 1e-3);
+  EXPECT_LT(std::abs(f.closure()), 0.5 * std::abs(c.closure()));
 }
 
 TEST(EnergyBalance, IsotropicCompressionThroughTheCellClosesToTheWork) {

@@ -24,6 +24,9 @@ struct SpinRun {
   double spin_after = 0.0;     // rad/s after 200 steps, from 1 rad/s
   uint64_t step_cuts = 0;      // rebuilds that cut the step
   double lambda_dt_end = 0.0;  // lambda dt after the 200 steps
+  double spin_energy = 0.0;    // J, I omega^2 / 2 at the start (omega of the half step)
+  double damping_heat = 0.0;   // J, the ledger's dashpot heat over the 200 steps
+  double other_heat = 0.0;     // J, slip and rolling heat and boundary work (none here)
 };
 
 // spring_estimate_only: the step from the spring-dashpot modes alone (the estimate without its
@@ -76,6 +79,10 @@ SpinRun spin_on_pebbles(int pebbles, double dt_factor, bool spring_estimate_only
     if (step == 0) run.first_factor = factor;
     if (step == 2) run.third_factor = factor;
   }
+  run.spin_energy = 0.5 * inertia * 1.0 * 1.0;
+  run.damping_heat = s.energy.damping;
+  run.other_heat = std::fabs(s.energy.slip) + std::fabs(s.energy.rolling_slip) +
+                   std::fabs(s.energy.boundary_work);
   run.spin_after = std::fabs(spin());
   run.step_cuts = s.numerics.step_cuts;
   run.lambda_dt_end = run.lambda_dt / run.first_dt * s.numerics.dt;
@@ -105,6 +112,23 @@ TEST(SlidingDashpot, TheEstimateHoldsLambdaDtToTwiceTheFactorWhereItBinds) {
     EXPECT_NEAR(r.first_factor, 1.0 - r.lambda_dt, 1e-9);
     EXPECT_NEAR(r.third_factor, 1.0 - r.lambda_dt, 1e-9);
     EXPECT_LT(r.spin_after, 1e-6);  // 0.6^200
+  }
+}
+
+TEST(SlidingDashpot, TheLedgerBooksTheSpinsEnergyAsDashpotHeatAndNoMore) {
+  // Only the shear dashpots act (the normal springs hold still), so the heat must be the spin's
+  // energy: the leap-frog's kinetic energy moves by T . w dt per step with w the spin of the
+  // step's instant, w_half (1 - lambda dt / 2). Booked at w_half alone, the heat summed over the
+  // geometric decay to I w0^2 / (2 - lambda dt): 2.5 times the energy at lambda dt = 1.6. The
+  // grain's own decay rate is Z times its contact's (each pebble's dashpot damps the one spin),
+  // so a contact's own estimate of the step's instant does not reach it either.
+  for (const auto& [pebbles, dt_factor] :
+       {std::pair{2, 0.8}, {6, 0.8}, {12, 0.8}, {4, 0.4}, {12, 0.4}}) {
+    SCOPED_TRACE(::testing::Message() << pebbles << " pebbles, dt_factor " << dt_factor);
+    const SpinRun r = spin_on_pebbles(pebbles, dt_factor);
+    ASSERT_LT(r.spin_after, 1e-6);  // at rest: what is left is below 1e-12 of the energy
+    EXPECT_NEAR(r.damping_heat / r.spin_energy, 1.0, 1e-9);
+    EXPECT_LT(r.other_heat, 1e-12 * r.spin_energy);
   }
 }
 

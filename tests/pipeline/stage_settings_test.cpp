@@ -91,6 +91,35 @@ TEST(StageSettings, ServoSectionsKeepTheirOwnDefaults) {
   EXPECT_EQ(first.record_pressures_pa, numbers_at(c, "consolidation.record_pressures"));
 }
 
+TEST(StageSettings, AServoIsRefusedWhereNoDashpotCanAct) {
+  // The law dissipates by its dashpots or not at all in a packing at rest; dashpot_mode 2 and 3
+  // cut the shear dashpot while sliding, which without friction is always.
+  auto refused = [](double beta_n, double beta_s, int mode, double mu) {
+    json c = settings_config();
+    c["material"]["beta_n"] = beta_n;
+    c["material"]["beta_s"] = beta_s;
+    c["material"]["dashpot_mode"] = mode;
+    c["specimen"]["generation_mu"] = mu;
+    try {
+      require_reachable_equilibrium(c, "consolidation", "specimen.generation_mu");
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(refused(0.0, 0.0, 0, 0.36).find("material.beta_n = 0 and material.beta_s = 0"),
+            std::string::npos);
+  for (int mode : {2, 3}) {
+    const std::string why = refused(0.0, 0.9, mode, 0.0);
+    EXPECT_NE(why.find("material.dashpot_mode = " + std::to_string(mode)), std::string::npos);
+    EXPECT_NE(why.find("specimen.generation_mu = 0"), std::string::npos);
+    EXPECT_EQ(refused(0.0, 0.9, mode, 0.1), "");  // stuck contacts are damped
+  }
+  EXPECT_EQ(refused(0.0, 0.9, 0, 0.0), "");
+  EXPECT_EQ(refused(0.0, 0.9, 1, 0.0), "");
+  EXPECT_EQ(refused(0.01, 0.0, 3, 0.0), "");
+}
+
 TEST(StageSettings, ALoopSamplesAtTheIntervalItWasGivenWhateverTheConfigurationSaysLater) {
   StageRun run;
   run.stage = "stage_settings_test";

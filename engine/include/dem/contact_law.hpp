@@ -283,10 +283,13 @@ struct ContactLaw {
     if (normal_damping.no_tension && fn_known + fn_damp < 0.0) fn_damp = -fn_known;
     const Vec3 fs_damp = shear_damping.force(k.shear_velocity, k.sqrt_effective_mass, h.slip);
     const double fn_total = fn_known + fn_damp;
+    // The dashpots' work at the velocities the force was computed from, half a step old. Over
+    // the step the particles' velocities move on by half their accelerations times dt, and
+    // the ledger's other half comes from those (System::compute_forces_with): a contact's own
+    // estimate of it (the centred rate) leaves out what the particles' other contacts do.
     if constexpr (Track && has_dashpots)
       d.damping -=
-          (fn_damp * centred + fn_boundary_damp * k.normal_rate + fs_damp.dot(k.shear_velocity)) *
-          k.dt;
+          ((fn_damp + fn_boundary_damp) * k.normal_rate + fs_damp.dot(k.shear_velocity)) * k.dt;
     if constexpr (has_dashpots) h.own_momentum = momentum + k.dt * fn_total;
     h.normal = k.normal;
     h.active = true;

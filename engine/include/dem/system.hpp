@@ -115,6 +115,15 @@ class System {
     double v[4];
   };
   std::vector<PaddedSum> inner_force, inner_torque;
+  // The energy ledger's dashpot heat (track_energy, a damped law): the dashpots' part of the
+  // inner sums and of the crossing pairs' shares, and per particle the rate at which their
+  // power changes over the step, F_d . F / m + M_d . T / I (W/s). The dashpot shares are valid
+  // for the list of version damp_share_version (UINT64_MAX: not since a step without the
+  // ledger), and zeroed before the first step of another.
+  std::vector<PaddedSum> inner_damp_force, inner_damp_torque;
+  std::vector<PairList::Share> damp_share;
+  std::vector<double> damp_power_change;
+  uint64_t damp_share_version = UINT64_MAX;
   // Per thread: its particles with a share from a pair another thread evaluates (scratch),
   // each list on its own cache line.
   struct alignas(64) ParticleList {

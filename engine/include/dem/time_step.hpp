@@ -18,7 +18,7 @@ double dashpot_effective_stiffness(double k, double beta);
 //  - the viscous modes of sliding contacts: 2 / lambda (sliding_dashpot_step_limit), with
 //    lambda over the same contacts (again at least six equal-size partners).
 double critical_time_step(const System& s);
-// The first of the two alone: the estimate before the viscous modes were bounded.
+// The first of the two alone: the spring-dashpot estimate, without the viscous bound.
 double spring_dashpot_time_step(const System& s);
 
 // The viscous modes of sliding contacts. A sliding contact's tangential force is the shear

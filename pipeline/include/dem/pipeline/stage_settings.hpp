@@ -72,7 +72,10 @@ struct ServoSettings {
 };
 ServoSettings servo_settings(const nlohmann::json& config, const std::string& section);
 // Throws std::invalid_argument, naming the settings, where the servo of `section` could never
-// reach its equilibrium criterion: a law without dashpots (beta_n = beta_s = 0).
-void require_reachable_equilibrium(const nlohmann::json& config, const std::string& section);
+// reach its equilibrium criterion: a law with no dashpot that acts (beta_n = beta_s = 0, or
+// beta_n = 0 with the shear dashpot cut while sliding and `friction_key`, the friction in
+// effect, 0).
+void require_reachable_equilibrium(const nlohmann::json& config, const std::string& section,
+                                   const std::string& friction_key);
 
 }  // namespace dem::pipeline
