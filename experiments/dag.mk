@@ -8,6 +8,10 @@
 # SEED=n runs the same experiment from another specimen seed (numerics.seed) into
 # runs/<exp>-seed<n>/, for the spread between specimens (make seeds).
 SEED ?=
+# SETS="section.key=JSON ..." overrides those keys in the stamps and in the stages of every group
+# that reads the section (make ensemble: monotonic.max_strain of all seeds but the first); the
+# run folder stays the same, so a change of SETS re-runs the stages it reaches.
+SETS ?=
 R := $(RUNS)/$(EXP)$(if $(SEED),-seed$(SEED))
 CONFIG := $(EXPERIMENTS)/$(EXP).json
 SEED_SET := $(if $(SEED),--set numerics.seed=$(SEED))
@@ -23,7 +27,7 @@ LAUNCH_STAGE = $(if $(filter slurm,$(LAUNCH)),pipeline/make/launch-stage --job-n
 # a stamp's time changes only when its content does.
 $(R)/dag.mk: $(CONFIG) pipeline/make/experiment_stamps.py FORCE
 	@mkdir -p $(R)
-	@$(PYTHON) pipeline/make/experiment_stamps.py $(CONFIG) $(R) $(SEED)
+	@$(PYTHON) pipeline/make/experiment_stamps.py $(CONFIG) $(R) $(SEED) $(foreach s,$(SETS),--set '$(s)')
 -include $(R)/dag.mk
 
 STATES := a $(BRANCHES)
@@ -38,32 +42,32 @@ experiment: $(CHECKPOINTS)
 FORCE:
 
 $(R)/specimen.h5: $(P)/specimen.json $(BIN)/dem-specimen
-	$(LAUNCH_STAGE)$(BIN)/dem-specimen --config $(CONFIG) $(SEED_SET) --out $@
+	$(LAUNCH_STAGE)$(BIN)/dem-specimen --config $(CONFIG) $(SEED_SET) $(SET_specimen) --out $@
 
 $(R)/consolidated.h5: $(R)/specimen.h5 $(P)/consolidation.json $(BIN)/dem-consolidate
-	$(LAUNCH_STAGE)$(BIN)/dem-consolidate --config $(CONFIG) $(SEED_SET) --in $< --out $@ --section consolidation
+	$(LAUNCH_STAGE)$(BIN)/dem-consolidate --config $(CONFIG) $(SEED_SET) $(SET_consolidation) --in $< --out $@ --section consolidation
 
 $(R)/mono_cons_%.h5: $(R)/consolidated.h5 $(P)/monotonic.json $(BIN)/dem-shear
-	$(LAUNCH_STAGE)$(BIN)/dem-shear --config $(CONFIG) $(SEED_SET) --in $< --out $@ --monotonic $(if $(filter pos,$*),+,-)
+	$(LAUNCH_STAGE)$(BIN)/dem-shear --config $(CONFIG) $(SEED_SET) $(SET_monotonic) --in $< --out $@ --monotonic $(if $(filter pos,$*),+,-)
 
 $(R)/a.h5: $(R)/consolidated.h5 $(P)/cyclic.json $(BIN)/dem-cyclic
-	$(LAUNCH_STAGE)$(BIN)/dem-cyclic --config $(CONFIG) $(SEED_SET) --in $< --out $@
+	$(LAUNCH_STAGE)$(BIN)/dem-cyclic --config $(CONFIG) $(SEED_SET) $(SET_cyclic) --in $< --out $@
 
 # Branch X continues from the previous branch (the first from a) on to its residual strain.
 define branch_rule
 $(R)/$(1).h5: $(R)/$(BRANCH_FROM_$(1)).h5 $(P)/branches.json $(BIN)/dem-shear
-	$$(LAUNCH_STAGE)$(BIN)/dem-shear --config $(CONFIG) $(SEED_SET) --in $$< --out $$@ --to-strain $(BRANCH_STRAIN_$(1))
+	$$(LAUNCH_STAGE)$(BIN)/dem-shear --config $(CONFIG) $(SEED_SET) $$(SET_branches) --in $$< --out $$@ --to-strain $(BRANCH_STRAIN_$(1))
 endef
 $(foreach b,$(BRANCHES),$(eval $(call branch_rule,$(b))))
 
 $(R)/recon_%.h5: $(R)/%.h5 $(P)/reconsolidation.json $(BIN)/dem-consolidate
-	$(LAUNCH_STAGE)$(BIN)/dem-consolidate --config $(CONFIG) $(SEED_SET) --in $< --out $@ --section reconsolidation
+	$(LAUNCH_STAGE)$(BIN)/dem-consolidate --config $(CONFIG) $(SEED_SET) $(SET_reconsolidation) --in $< --out $@ --section reconsolidation
 
 $(R)/mono_%_pos.h5: $(R)/recon_%.h5 $(P)/monotonic.json $(BIN)/dem-shear
-	$(LAUNCH_STAGE)$(BIN)/dem-shear --config $(CONFIG) $(SEED_SET) --in $< --out $@ --monotonic +
+	$(LAUNCH_STAGE)$(BIN)/dem-shear --config $(CONFIG) $(SEED_SET) $(SET_monotonic) --in $< --out $@ --monotonic +
 
 $(R)/mono_%_neg.h5: $(R)/recon_%.h5 $(P)/monotonic.json $(BIN)/dem-shear
-	$(LAUNCH_STAGE)$(BIN)/dem-shear --config $(CONFIG) $(SEED_SET) --in $< --out $@ --monotonic -
+	$(LAUNCH_STAGE)$(BIN)/dem-shear --config $(CONFIG) $(SEED_SET) $(SET_monotonic) --in $< --out $@ --monotonic -
 
 # Checkpoints are results: never delete them as intermediates.
 .SECONDARY:

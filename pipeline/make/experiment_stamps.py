@@ -5,11 +5,17 @@ Reads an experiment JSON and writes, under OUT/params/, one JSON file per stage 
 exactly the configuration sections that stage depends on. A file is rewritten only when its
 content changes, so make re-runs a stage (and its descendants) only when its own parameters
 changed. Also writes OUT/dag.mk with the branch list ([b]..[e]) for the Makefile. An optional
-SEED replaces numerics.seed (the DAG passes it to every stage as an override).
+SEED replaces numerics.seed (the DAG passes it to every stage as an override); each
+`--set dotted.key=JSON` replaces one key in the stamps, and dag.mk's SET_<group> holds it as
+the `--set` words of the stages of every group that reads its section (the DAG's SETS, which
+make ensemble uses to stop the monotonic shears of all seeds but the first early).
+
+    experiment_stamps.py EXPERIMENT.json OUT_DIR [SEED] [--set dotted.key=JSON ...]
 Standard library only.
 """
 import json
 import os
+import shlex
 import sys
 
 # Which sections of the experiment each stage reads.
@@ -36,10 +42,48 @@ def write_if_changed(path, text):
     os.replace(tmp, path)
 
 
+def parse_sets(words):
+    """[(section, name, value)] of `--set dotted.key=JSON` words; exits with one line on a
+    malformed one."""
+    sets = []
+    for word in words:
+        key, equals, text = word.partition("=")
+        section, dot, name = key.partition(".")
+        if not equals or not dot or not section or not name or "." in name:
+            sys.exit(f"experiment_stamps: --set needs section.key=JSON, got {word!r}")
+        try:
+            value = json.loads(text)
+        except ValueError:
+            sys.exit(f"experiment_stamps: --set {key}: {text!r} is not JSON")
+        sets.append((section, name, value))
+    return sets
+
+
+def group_sets(sets):
+    """{group: the --set words of the overrides whose section the group reads}."""
+    out = {}
+    for group, sections in GROUPS.items():
+        words = []
+        for section, name, value in sets:
+            if section in sections:
+                words += ["--set", f"{section}.{name}={json.dumps(value, separators=(',', ':'))}"]
+        out[group] = words
+    return out
+
+
 def main():
-    if len(sys.argv) not in (3, 4):
-        sys.exit("usage: experiment_stamps.py EXPERIMENT.json OUT_DIR [SEED]")
-    config_path, out = sys.argv[1], sys.argv[2]
+    args, set_words = [], []
+    words = iter(sys.argv[1:])
+    for word in words:
+        if word == "--set":
+            set_words.append(next(words, ""))
+        else:
+            args.append(word)
+    if len(args) not in (2, 3):
+        sys.exit("usage: experiment_stamps.py EXPERIMENT.json OUT_DIR [SEED] "
+                 "[--set dotted.key=JSON ...]")
+    sets = parse_sets(set_words)
+    config_path, out = args[0], args[1]
     try:
         with open(config_path, encoding="utf-8") as f:
             config = json.load(f)
@@ -47,14 +91,18 @@ def main():
         sys.exit(f"experiment_stamps: {config_path}: {e}")
     if not isinstance(config, dict):
         sys.exit(f"experiment_stamps: {config_path}: not a JSON object")
-    if len(sys.argv) == 4:
+    if len(args) == 3:
         try:
-            seed = int(sys.argv[3])
+            seed = int(args[2])
         except ValueError:
-            sys.exit(f"experiment_stamps: SEED must be an integer, not {sys.argv[3]!r}")
+            sys.exit(f"experiment_stamps: SEED must be an integer, not {args[2]!r}")
         if not isinstance(config.get("numerics"), dict):
             sys.exit(f"experiment_stamps: {config_path}: no numerics section to set the seed in")
         config["numerics"]["seed"] = seed
+    for section, name, value in sets:
+        if not isinstance(config.get(section), dict):
+            config[section] = {}
+        config[section][name] = value
     os.makedirs(os.path.join(out, "params"), exist_ok=True)
     for group, sections in GROUPS.items():
         picked = {s: config.get(s) for s in sections}
@@ -73,6 +121,9 @@ def main():
         lines.append(f"BRANCH_STRAIN_{name} := {float(strain)!r}")
         lines.append(f"BRANCH_FROM_{name} := {previous}")
         previous = name
+    for group, words in group_sets(sets).items():
+        # make's '$' doubled; the words are shell-quoted for the recipe.
+        lines.append(f"SET_{group} := " + " ".join(shlex.quote(w) for w in words).replace("$", "$$"))
     write_if_changed(os.path.join(out, "dag.mk"), "\n".join(lines) + "\n")
 
 

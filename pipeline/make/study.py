@@ -47,7 +47,8 @@ Its rules go to <folder>/study.mk (target study-targets): one target per point w
 stage is dem-shear --travel G, a "to-strain" stage ({"run": "to-strain", "strain": G}) a
 branch's dem-shear --to-strain G, "consolidation" and "reconsolidation" dem-consolidate with
 that section; an "experiment" point is a whole DAG of the experiment with
-numerics.seed set (make seeds).
+numerics.seed set (make seeds, make ensemble; its "scope" all, cons or findings:
+experiment_rule).
 
 Either way make -j runs points side by side, a finished point is never run again, an
 interrupted study resumes, and with make's LAUNCH=slurm every stage runs as a Slurm job
@@ -562,11 +563,19 @@ def stage_words(stage):
     return []
 
 
-def experiment_rule(study, point, repository):
-    """A whole experiment DAG as one point (make seeds), then its figures and report: the DAG's
-    own rules resume it and send its stages through LAUNCH_STAGE. The point may set only
-    numerics.seed (the DAG's SEED); stage "scope" "cons" runs only the specimen, the
-    consolidation and both monotonic shears from it."""
+# A whole-DAG point's scopes: what of the DAG each seed runs.
+EXPERIMENT_SCOPES = ("all", "cons", "findings")
+
+
+def experiment_rule(study, point, repository, first=True):
+    """A whole experiment DAG as one point (make seeds, make ensemble), then its figures and
+    report: the DAG's own rules resume it and send its stages through LAUNCH_STAGE. The point
+    may set only numerics.seed (the DAG's SEED). Stage "scope" "all" runs the whole DAG; "cons"
+    only the specimen, the consolidation and both monotonic shears from it; "findings" the
+    whole DAG with the monotonic shears of every point but the study's first stopped at the
+    stage's "monotonic_strain" (the DAG's SETS monotonic.max_strain), where the experiment's
+    own monotonic.max_strain is larger: what the findings read (the anisotropy A at 2 %) without
+    the strain that only the figures of the first seed show."""
     overrides = dict(point["overrides"])
     if set(overrides) - {"numerics.seed"} or "numerics.seed" not in overrides:
         raise SweepError(f"point '{point['name']}': an experiment point sets numerics.seed only")
@@ -575,15 +584,24 @@ def experiment_rule(study, point, repository):
     base = ["$(MAKE)", "--no-print-directory", "-C", repository, f"EXP={study['experiment']}",
             f"RUNS={runs}"]
     scope = point["stage"].get("scope", "all")
+    sets = []
     if scope == "cons":
         folder = os.path.join(runs, f"{study['experiment']}-seed{seed}")
         goals = [os.path.join(folder, "mono_cons_pos.h5"), os.path.join(folder, "mono_cons_neg.h5")]
-    elif scope == "all":
+    elif scope in ("all", "findings"):
         goals = ["run-experiment"]
+        if scope == "findings" and not first:
+            strain = point["stage"].get("monotonic_strain")
+            if isinstance(strain, bool) or not isinstance(strain, (int, float)) or strain <= 0:
+                raise SweepError(f"point '{point['name']}': scope findings needs a positive "
+                                 f"'monotonic_strain', got {strain!r}")
+            if float(strain) < float(dotted(study["resolved"], "monotonic.max_strain")):
+                sets = [f"SETS=monotonic.max_strain={value_text(float(strain))}"]
     else:
-        raise SweepError(f"point '{point['name']}': scope must be all or cons, not '{scope}'")
+        raise SweepError(f"point '{point['name']}': scope must be one of "
+                         f"{', '.join(EXPERIMENT_SCOPES)}, not '{scope}'")
     target = "point-" + point["name"]
-    dag = base + [f"SEED={seed}"] + goals
+    dag = base + [f"SEED={seed}"] + sets + goals
     figures = base[:-2] + [f"EXP={study['experiment']}-seed{seed}", f"RUNS={runs}",
                            "figures-only"]
     return [f".PHONY: {target}", f"{target}:",
@@ -608,10 +626,12 @@ def write_study_makefile(study, bin_dir, repository=None):
              "LAUNCH_STAGE = $(if $(filter slurm,$(LAUNCH))," + make_command([launcher])
              + f" --job-name {job_prefix}/$(basename $(notdir $@)) -- )", ""]
     targets, rules = [], []
+    first_experiment = True
     for point in study["points"]:
         kind = point["stage"]["run"]
         if kind == "experiment":
-            rules += experiment_rule(study, point, repository or REPOSITORY)
+            rules += experiment_rule(study, point, repository or REPOSITORY, first_experiment)
+            first_experiment = False
             targets.append("point-" + point["name"])
             continue
         executable, group = STAGE_KINDS[kind]

@@ -199,6 +199,25 @@ class SideStudies(unittest.TestCase):
             self.load("seeds", {"seeds": "4"}), self.load("seeds", {"seeds": "4"})["points"][0],
             SOURCE)[2])
 
+    def test_an_ensemble_stops_the_monotonic_shears_of_all_seeds_but_the_first(self):
+        # tiny shears monotonically to 1 %: a strain below it shortens the later seeds' shears
+        ensemble = self.load("ensemble", {"seeds": "3 1 2", "strain": "0.004"})
+        text = open(study.write_study_makefile(ensemble, self.bin, repository=SOURCE),
+                    encoding="utf-8").read()
+        self.assertIn("study-targets: point-seed3 point-seed1 point-seed2", text)
+        self.assertIn("SEED=3 run-experiment", text)
+        self.assertIn("SEED=1 SETS=monotonic.max_strain=0.004 run-experiment", text)
+        self.assertIn("SEED=2 SETS=monotonic.max_strain=0.004 run-experiment", text)
+        # a strain beyond the experiment's own leaves every seed's shears as they are
+        longer = self.load("ensemble", {"seeds": "1 2", "strain": "0.03"})
+        text = open(study.write_study_makefile(longer, self.bin, repository=SOURCE),
+                    encoding="utf-8").read()
+        self.assertNotIn("SETS=", text)
+        full = self.load("ensemble", {"seeds": "1 2", "strain": "0.004", "scope": "all"})
+        text = open(study.write_study_makefile(full, self.bin, repository=SOURCE),
+                    encoding="utf-8").read()
+        self.assertNotIn("SETS=", text)
+
     def test_bad_variables_and_studies_are_refused_with_one_line(self):
         bad = os.path.join(self.scratch.name, "bad.json")
         no_strain = os.path.join(self.scratch.name, "no_strain.json")
