@@ -10,7 +10,8 @@ EXPERIMENTS ?= experiments
 RUNS ?= runs
 BIN := $(BUILD)/bin
 # Where the stages of the DAG targets (run-experiment, quick, paper, sweep, calibrate and the
-# side studies: rate-check, rate-ladder, recovery-check, liquefaction-check, modulus-curve, seeds)
+# side studies: rate-check, rate-ladder, recovery-check, liquefaction-check, modulus-curve, seeds,
+# ensemble)
 # run: local, here; slurm, each as a Slurm job through pipeline/make/launch-stage and srun, with
 # SLURM_PARTITION, SLURM_ACCOUNT, SLURM_TIME and SRUN_ARGS when set (docs/cluster.md).
 LAUNCH ?= local
@@ -19,7 +20,7 @@ $(error LAUNCH must be local or slurm, not '$(LAUNCH)')
 endif
 
 .PHONY: all help deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds timeline \
-  rate-check rate-ladder dashpot-diagnostics liquefaction-check recovery-check clean format quick paper paper-lab-void-ratio run-experiment docs-reference sweep \
+  ensemble rate-check rate-ladder dashpot-diagnostics liquefaction-check recovery-check clean format quick paper paper-lab-void-ratio run-experiment docs-reference sweep \
   calibrate modulus-curve modulus-curve-only density-range bench-states stage-rates fuzz-scenes
 
 all: quick ## the default: install missing packages, build, run the quick study with figures
@@ -225,6 +226,27 @@ seeds: build ## the DAG of EXP once per seed in SEEDS, and the anisotropy spread
 	$(call run_study,experiments/studies/seeds.json,--var "seeds=$(SEEDS)" --var scope=$(SEED_SCOPE))
 	$(PYTHON) analysis/seed_spread.py --runs $(SEED_RUNS) $(foreach s,$(SEEDS),$(RUNS)/$(EXP)-seed$(s)) \
 	  --out $(RUNS)/$(EXP)-seeds.md
+
+# The findings over an ensemble of specimens (issue 43): the whole DAG, figures and report for
+# every seed of SEEDS (runs/<exp>-seed<n>/, shared with make seeds; default 1 2 for tiny, 1-8
+# otherwise), then analysis/ensemble.py's tables and figures in ENSEMBLE_OUT: seeds.csv,
+# summary.csv (median, bootstrap CI, the paper's value, calibrated or predicted, verdict),
+# ensemble.md, series/a_seed<n>.csv, stages.csv. ENSEMBLE_SCOPE=findings (the default) stops
+# the monotonic shears of every seed but the first at ENSEMBLE_STRAIN (A is read at 2 %; the
+# first seed keeps the experiment's monotonic.max_strain for Figs 7-8); all runs every seed in
+# full. ENSEMBLE_CALIBRATED names the calibrated metrics (default: experiments/paper-values.json's
+# list). Publishing the paper's ensemble: ENSEMBLE_OUT=docs/reproduction/ensemble.
+ENSEMBLE_SEEDS = $(if $(filter file,$(origin SEEDS)),$(if $(filter tiny,$(EXP)),1 2,1 2 3 4 5 6 7 8),$(SEEDS))
+ENSEMBLE_SCOPE ?= findings
+ENSEMBLE_STRAIN ?= 0.03
+ENSEMBLE_OUT ?= $(RUNS)/$(EXP)-ensemble
+ENSEMBLE_CALIBRATED ?=
+ensemble: build ## the DAG of EXP once per seed in SEEDS, then the findings' median, CI and verdict over the seeds (runs/<EXP>-ensemble/)
+	$(call run_study,experiments/studies/ensemble.json,--var "seeds=$(ENSEMBLE_SEEDS)" \
+	  --var scope=$(ENSEMBLE_SCOPE) --var strain=$(ENSEMBLE_STRAIN))
+	$(PYTHON) analysis/ensemble.py $(foreach s,$(ENSEMBLE_SEEDS),$(RUNS)/$(EXP)-seed$(s)) \
+	  --out $(ENSEMBLE_OUT) $(if $(ENSEMBLE_CALIBRATED),--calibrated $(ENSEMBLE_CALIBRATED)) \
+	  $(if $(wildcard $(FIG_DENSITY_RANGE)),--density-range $(FIG_DENSITY_RANGE))
 
 # Parameter sweeps: every combination of a sweep file's values is a branch of one DAG, and a
 # stage whose inputs several branches share runs once (pipeline/make/study.py). Results and the

@@ -42,6 +42,19 @@ OWN = {"report.md", "figures", "series", "fabric", "events.jsonl", "hashes.txt",
        "seeds.md", "rate-check", "liquefaction-check", "diagnostics"}
 
 
+# stages.csv: one row per checkpoint, from the last event of its lineage (the stage that wrote
+# it) and the rows of its own series segment.
+STAGE_COLUMNS = ["checkpoint", "stage", "steps", "wall_s", "threads", "start_utc", "end_utc",
+                 "series_rows"]
+
+
+def stage_row(checkpoint, lineage, series_rows):
+    """A stages.csv row (STAGE_COLUMNS) of one checkpoint from its lineage document."""
+    event = ((lineage or {}).get("events") or [{}])[-1]
+    return [checkpoint, event.get("stage"), event.get("steps"), event.get("wall_s"),
+            event.get("threads"), event.get("start_utc"), event.get("end_utc"), series_rows]
+
+
 def carry_over_others(out, staging):
     """Copies the entries of the old publication folder that are not OWN into the new one."""
     for name in sorted(os.listdir(out)):
@@ -149,13 +162,9 @@ def main():
 
         with open(os.path.join(staging, "stages.csv"), "w", newline="") as f:
             writer = csv.writer(f, lineterminator="\n")
-            writer.writerow(["checkpoint", "stage", "steps", "wall_s", "threads", "start_utc",
-                             "end_utc", "series_rows"])
+            writer.writerow(STAGE_COLUMNS)
             for s in states:
-                event = (lineage[s].get("events") or [{}])[-1]
-                writer.writerow([s, event.get("stage"), event.get("steps"), event.get("wall_s"),
-                                 event.get("threads"), event.get("start_utc"),
-                                 event.get("end_utc"), rows.get(s, 0)])
+                writer.writerow(stage_row(s, lineage[s], rows.get(s, 0)))
 
         # The side checks beside the DAG (make rate-check, make liquefaction-check): their
         # event records, the rate check's comparison and the half-rate stage's own series, so

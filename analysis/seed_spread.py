@@ -43,6 +43,38 @@ def value_at_zero_strain(points):
     return None
 
 
+def percent(value):
+    return None if value is None else value * 100
+
+
+def cyclic_phases(tables):
+    """The cyclic stage of one run read as the findings read it: its rows, report.liquefaction
+    and report.phases (the zero-stress phase emptied where the run never liquefied: the phases
+    come after initial liquefaction, and report.phases' fallback on the last two cycles selects
+    reversals, not a phase), and the medians the findings score, as fractions: N_L (cycles to
+    initial liquefaction), Ps_zero and Pr_zero (zero-stress phase), Ps_recovery, Pr_recovery
+    and Z_recovery (where |tau| >= 0.5 tau_amp after the onset). None without a cyclic stage
+    of more than two samples or without p'0; a median is None where its phase is empty."""
+    p0 = tb.reference_pressure(tables)
+    rows = tb.cyclic_rows(tables)
+    if rows is None or len(rows["p"]) <= 2 or not p0:
+        return None
+    amplitude = tb.shear_amplitude(rows) or float("nan")
+    liq = report.liquefaction(rows, p0)
+    ph = report.phases(rows, p0, amplitude, liq)
+    initial = liq["initial"]
+    if initial is None:
+        ph = {**ph, "zero": np.zeros_like(ph["zero"]), "entries": [], "exits": []}
+    zero, back = ph["zero"], ph["recovered"]
+    return {"rows": rows, "p0": p0, "amplitude": amplitude, "liquefaction": liq, "phases": ph,
+            "N_L": float(liq["clock"][initial]) if initial is not None else None,
+            "Ps_zero": median_or_none(rows["P_s"][zero]),
+            "Pr_zero": median_or_none(rows["P_r"][zero]),
+            "Ps_recovery": median_or_none(rows["P_s"][back]),
+            "Pr_recovery": median_or_none(rows["P_r"][back]),
+            "Z_recovery": median_or_none(rows["coordination"][back])}
+
+
 def findings_metrics(tables):
     """The report's scored numbers of one run: [(finding row, quantity, value, format)], value
     None where the run lacks what it needs. Formats: a str.format spec, or 'pct' (a strain)."""
@@ -54,14 +86,11 @@ def findings_metrics(tables):
     add(1, "Z = 2C/N after consolidation", consolidated.get("coordination"), ".2f")
 
     p0 = tb.reference_pressure(tables)
-    rows = tb.cyclic_rows(tables)
-    if rows is not None and len(rows["p"]) > 2 and p0:
-        amplitude = tb.shear_amplitude(rows) or float("nan")
-        liq = report.liquefaction(rows, p0)
-        ph = report.phases(rows, p0, amplitude, liq)
+    cyclic = cyclic_phases(tables)
+    if cyclic is not None:
+        rows, liq, ph = cyclic["rows"], cyclic["liquefaction"], cyclic["phases"]
         initial = liq["initial"]
-        add(2, "cycles to initial liquefaction", liq["clock"][initial] if initial is not None
-            else None, ".2f")
+        add(2, "cycles to initial liquefaction", cyclic["N_L"], ".2f")
         add(2, "residual strain at [a]", tables.residual_strain("a"), "pct")
         summary = report.event_summary(tables, "a", "cyclic") or {}
         # [a] is the cap where the last reversal came from cyclic.max_strain (tau ~ 0 there, so
@@ -77,22 +106,17 @@ def findings_metrics(tables):
         add(2, "largest \\|τ\\| after initial liquefaction (kPa)",
             float(np.max(np.abs(rows["tau"][after]))) * report.KPA if after is not None else None,
             ".1f")
-        zero, back = ph["zero"], ph["recovered"]
-        if initial is None:
-            # The findings' phases come after initial liquefaction; report.phases falls back on
-            # the last two cycles, whose |tau| < 0.1 tau_amp samples are reversals, not a phase.
-            zero = np.zeros_like(zero)
-            ph = {**ph, "entries": [], "exits": []}
-        add(3, "P_s, zero-stress phase, median (%)", median_or_none(rows["P_s"][zero] * 100), ".0f")
-        add(3, "P_r, zero-stress phase, median (%)", median_or_none(rows["P_r"][zero] * 100), ".0f")
+        back = ph["recovered"]
+        add(3, "P_s, zero-stress phase, median (%)", percent(cyclic["Ps_zero"]), ".0f")
+        add(3, "P_r, zero-stress phase, median (%)", percent(cyclic["Pr_zero"]), ".0f")
         add(3, "samples with \\|τ\\| ≥ 0.5 τ_amp after liquefaction", float(np.count_nonzero(back)),
             ".0f")
-        add(3, "P_s there, median (%)", median_or_none(rows["P_s"][back] * 100), ".0f")
-        add(3, "P_r there, median (%)", median_or_none(rows["P_r"][back] * 100), ".0f")
+        add(3, "P_s there, median (%)", percent(cyclic["Ps_recovery"]), ".0f")
+        add(3, "P_r there, median (%)", percent(cyclic["Pr_recovery"]), ".0f")
         Z = rows["coordination"]
         add(4, "Z just before stress loss, median", median_or_none(Z[ph["entries"]]), ".2f")
         add(4, "Z just after stress returns, median", median_or_none(Z[ph["exits"]]), ".2f")
-        add(4, "Z where \\|τ\\| ≥ 0.5 τ_amp after liquefaction, median", median_or_none(Z[back]),
+        add(4, "Z where \\|τ\\| ≥ 0.5 τ_amp after liquefaction, median", cyclic["Z_recovery"],
             ".2f")
 
     states = [s for s in tables.residual_states()]

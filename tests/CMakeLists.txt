@@ -60,6 +60,12 @@ add_test(NAME e2e.cyclic_end
                  ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(e2e.cyclic_end PROPERTIES LABELS e2e TIMEOUT 300
                      ENVIRONMENT ${dem_test_environment})
+# make ensemble EXP=tiny with two seeds (the whole DAG twice, figures, the ensemble's tables).
+add_test(NAME e2e.ensemble
+         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/e2e/ensemble_test.py
+                 ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+set_tests_properties(e2e.ensemble PROPERTIES LABELS e2e TIMEOUT 600 RUN_SERIAL TRUE
+                     ENVIRONMENT ${dem_test_environment})
 dem_test_folder(analysis_tests analysis dem_pipeline dem_analysis)
 # The analysis tests run the tools and the stages as programs.
 if(TARGET analysis_tests)
@@ -94,6 +100,7 @@ endfunction()
 # The report generator's pure helpers (arcs, sign changes).
 dem_analysis_script_test(report_helpers)
 dem_analysis_script_test(seed_spread)
+dem_analysis_script_test(ensemble)
 dem_analysis_script_test(rate_check)
 dem_analysis_script_test(rate_ladder)
 dem_analysis_script_test(stage_rates)
