@@ -4,7 +4,8 @@
 # hash by state hash, then what a user relies on: every stage's event names its Slurm job, a
 # failing stage fails its make target with the stage's one-line error and no checkpoint, a
 # cancelled job fails its target and leaves no checkpoint and make resumes, a sweep's shared
-# stages run once, the side studies rate-ladder and rate-check give the local tables, and without a cluster LAUNCH=slurm stops at once with one line. The cluster
+# stages run once, the side studies rate-ladder and rate-check and make ensemble give the local
+# tables, and without a cluster LAUNCH=slurm stops at once with one line. The cluster
 # is down at the end, with no daemon left. Needs root (the Slurm daemons); installs slurm-wlm
 # and munge when they are missing.
 #   tests/e2e/slurm_tiny_dag.sh SOURCE_DIR BUILD_DIR [PYTHON]
@@ -207,6 +208,30 @@ diff <(ladder_table "$work/local/tiny/rate-check/ladder-consolidated-pos/ladder.
   fail "ladder.csv through Slurm differs from the local one"
 diff "$work/local/tiny/rate-check/rate_check.md" "$work/slurm/tiny/rate-check/rate_check.md" >&2 ||
   fail "rate_check.md through Slurm differs from the local one"
+
+# --- make ensemble through Slurm: two seeds of tiny, every stage a Slurm job, the same seeds'
+# state hashes and the same tables as locally (all but the times of stages.csv).
+t0=$(now)
+for where in local slurm; do
+  mk -o build ensemble EXP=tiny RUNS="$work/ens-$where" LAUNCH=$where \
+    >"$work/ensemble-$where.log" 2>&1 || { cat "$work/ensemble-$where.log"; fail "make ensemble ($where) failed"; }
+done
+echo "make ensemble EXP=tiny, locally and through Slurm: $(seconds "$t0" "$(now)") s"
+[ "$(grep -c 'launch-stage --job-name tiny-seed[12]/' "$work/ensemble-slurm.log")" -eq 32 ] ||
+  fail "expected the two seeds' 32 stages as Slurm jobs"
+if grep -q 'launch-stage' "$work/ensemble-local.log"; then fail "LAUNCH=local went through the launcher"; fi
+for seed in 1 2; do
+  diff <(events_of "$work/ens-local/tiny-seed$seed/events.jsonl" | cut -d' ' -f1,2 | sort) \
+    <(events_of "$work/ens-slurm/tiny-seed$seed/events.jsonl" | cut -d' ' -f1,2 | sort) >&2 ||
+    fail "seed $seed: state hashes through Slurm differ from the local run"
+done
+for table in seeds.csv summary.csv series/a_seed1.csv series/a_seed2.csv; do
+  diff "$work/ens-local/tiny-ensemble/$table" "$work/ens-slurm/tiny-ensemble/$table" >&2 ||
+    fail "the ensemble's $table through Slurm differs from the local one"
+done
+diff <(cut -d, -f1-4,6 "$work/ens-local/tiny-ensemble/stages.csv") \
+  <(cut -d, -f1-4,6 "$work/ens-slurm/tiny-ensemble/stages.csv") >&2 ||
+  fail "the ensemble's stages through Slurm differ from the local ones"
 
 # --- Down: no daemon left; down again and LAUNCH=slurm without a cluster fail softly / at once.
 scripts/slurm-local down 2>/dev/null || fail "down failed"
