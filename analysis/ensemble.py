@@ -552,8 +552,12 @@ def run(args):
     anisotropy_figure([(s, residual_points(t)) for s, t in seeds], summary,
                       os.path.join(out, "ensemble_anisotropy.png"))
     ends = [(r["seed"], r["cyclic_end"]) for r in seed_rows]
+    repository = os.path.abspath(os.path.join(HERE, ".."))
+    shown = os.path.abspath(args.paper)
+    if shown.startswith(repository + os.sep):
+        shown = os.path.relpath(shown, repository)  # the file as the repository names it
     write_if_changed(os.path.join(out, "ensemble.md"),
-                     markdown(seed_rows, summary, stages, calibrated, args.paper, ends))
+                     markdown(seed_rows, summary, stages, calibrated, shown, ends))
     return len(seed_rows)
 
 
