@@ -227,14 +227,14 @@ seeds: build ## the DAG of EXP once per seed in SEEDS, and the anisotropy spread
 	$(PYTHON) analysis/seed_spread.py --runs $(SEED_RUNS) $(foreach s,$(SEEDS),$(RUNS)/$(EXP)-seed$(s)) \
 	  --out $(RUNS)/$(EXP)-seeds.md
 
-# The findings over an ensemble of specimens (issue 43): the whole DAG, figures and report for
+# The findings over an ensemble of specimens: the whole DAG, figures and report for
 # every seed of SEEDS (runs/<exp>-seed<n>/, shared with make seeds; default 1 2 for tiny, 1-8
 # otherwise), then analysis/ensemble.py's tables and figures in ENSEMBLE_OUT: seeds.csv,
 # summary.csv (median, bootstrap CI, the paper's value, calibrated or predicted, verdict),
 # ensemble.md, series/a_seed<n>.csv, stages.csv. ENSEMBLE_SCOPE=findings (the default) stops
 # the monotonic shears of every seed but the first at ENSEMBLE_STRAIN (A is read at 2 %; the
 # first seed keeps the experiment's monotonic.max_strain for Figs 7-8); all runs every seed in
-# full. ENSEMBLE_CALIBRATED names the calibrated metrics (default: experiments/paper-values.json's
+# full. ENSEMBLE_CALIBRATED names the calibrated metrics (default: experiments/reference/paper-values.json's
 # list). Publishing the paper's ensemble: ENSEMBLE_OUT=docs/reproduction/ensemble.
 ENSEMBLE_SEEDS = $(if $(filter file,$(origin SEEDS)),$(if $(filter tiny,$(EXP)),1 2,1 2 3 4 5 6 7 8),$(SEEDS))
 ENSEMBLE_SCOPE ?= findings

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """The study's findings over an ensemble of specimens (`make ensemble`).
 
-    ensemble.py RUN_FOLDER ... --out FOLDER [--paper experiments/paper-values.json]
+    ensemble.py RUN_FOLDER ... --out FOLDER [--paper experiments/reference/paper-values.json]
                 [--calibrated METRIC ...] [--density-range density-range.csv]
 
 Reads the tables of one run folder per seed (runs/<exp>-seed<n>/tables, which `make ensemble`
@@ -565,9 +565,9 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="+", help="the seeds' run folders, runs/<exp>-seed<n>")
     parser.add_argument("--out", required=True, help="the folder to write the tables into")
-    parser.add_argument("--paper", default=os.path.join(HERE, "..", "experiments",
+    parser.add_argument("--paper", default=os.path.join(HERE, "..", "experiments", "reference",
                                                         "paper-values.json"),
-                        help="the paper's values (default experiments/paper-values.json)")
+                        help="the paper's values (default experiments/reference/paper-values.json)")
     parser.add_argument("--calibrated", nargs="*", metavar="METRIC",
                         help="the calibrated metrics (default: the paper-values file's list)")
     parser.add_argument("--density-range", help="density-range.csv of the experiment (make "

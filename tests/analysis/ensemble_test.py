@@ -11,7 +11,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "..", "analysis"))
 import ensemble  # noqa: E402
 
-PAPER_VALUES = os.path.join(HERE, "..", "..", "experiments", "paper-values.json")
+PAPER_VALUES = os.path.join(HERE, "..", "..", "experiments", "reference", "paper-values.json")
 
 
 class SeedOfFolder(unittest.TestCase):
