@@ -112,7 +112,8 @@ def fig3_stress_path(writer):
     ax.set_ylabel("shear stress τ_zx (kPa)")
     ax.set_xlim(left=0)
     ax.set_title("Fig. 3  Effective stress path, constant-volume cyclic shear")
-    ax.legend(loc="best", fontsize=8)
+    # Below the axes: inside, "best" placed it over the ±τ_amp label.
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3, fontsize=8)
     ax.grid(alpha=0.3)
     finish(fig, writer)
     writer.save(fig, "fig3_stress_path", "Fig. 3  Effective stress path during constant-volume cyclic shear",
@@ -147,9 +148,11 @@ def fig4_stress_strain(writer):
         ax.annotate(f"[{state}] {gamma * PERCENT:+.2f} %", (gamma * PERCENT, tau * KPA),
                     textcoords="offset points", xytext=(4, 7) if k % 2 == 0 else (4, -14),
                     fontsize=8, color=STATE_COLOURS[k % len(STATE_COLOURS)])
+    # Room for the labels of the states at the ends of the data.
+    ax.margins(x=0.1, y=0.12)
     ax.set_xlabel("shear strain γ_zx (%)")
     ax.set_ylabel("shear stress τ_zx (kPa)")
-    ax.set_title("Fig. 4  Stress–strain, constant-volume cyclic shear; residual strains [a]–[e]")
+    ax.set_title("Fig. 4  Stress–strain, constant-volume cyclic shear;\nresidual strains [a]–[e]")
     ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
     finish(fig, writer)

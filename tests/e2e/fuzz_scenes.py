@@ -19,6 +19,10 @@ generated to the densest packing), without rolling resistance (mu_r = 0), the de
 Usage: fuzz_scenes.py --bin build/bin --config experiments/tiny.json --work DIR
        [--scenes N] [--seed S] [--named [N]] [--jobs J] [--table FILE] [--closure 0.02]
 Exit status 0 when every scene passes; the table (Markdown) lists each scene and its outcome.
+
+It resumes: a scene that DIR/results.json holds from the same sources of the stages (the git
+trees of engine/, pipeline/ and stages/, with no uncommitted change there) and the same
+closure limit is taken from there, not run again. With uncommitted changes every scene runs.
 """
 import argparse
 import concurrent.futures
@@ -186,7 +190,8 @@ def run_scene(index, name, overrides, args):
                    paths["sheared"], "--monotonic", "+"]),
     ]
     result = {"index": index, "name": name, "overrides": overrides, "stages": [],
-              "outcome": "ok", "detail": "", "seconds": 0.0}
+              "outcome": "ok", "detail": "", "seconds": 0.0, "sources": args.sources,
+              "closure_limit": args.closure}
     for (stage, cmd), out in zip(chain, paths.values()):
         status, detail, closure, seconds = run_stage(cmd + common, out, events)
         result["seconds"] += seconds
@@ -200,6 +205,37 @@ def run_scene(index, name, overrides, args):
     if result["outcome"] == "ok" and not args.keep:
         shutil.rmtree(work, ignore_errors=True)
     return result
+
+
+def sources_key():
+    """The git trees of the stages' sources (engine/, pipeline/, stages/), or None where the
+    tree has uncommitted changes there or is no git checkout: the key under which a scene's
+    result is reused."""
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    parts = ["engine", "pipeline", "stages"]
+    try:
+        dirty = subprocess.run(["git", "-C", root, "status", "--porcelain", "--"] + parts,
+                               capture_output=True, text=True, check=True).stdout.strip()
+        trees = subprocess.run(["git", "-C", root, "rev-parse"] + [f"HEAD:{p}" for p in parts],
+                               capture_output=True, text=True, check=True).stdout.split()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return None if dirty else "-".join(t[:12] for t in trees)
+
+
+def reusable_results(args, key):
+    """The results of DIR/results.json made from the sources `key` with this closure limit,
+    by scene index."""
+    path = os.path.join(args.work, "results.json")
+    if key is None or not os.path.exists(path):
+        return {}
+    try:
+        with open(path) as f:
+            previous = json.load(f)
+    except (OSError, ValueError):
+        return {}
+    return {r["index"]: r for r in previous if isinstance(r, dict) and r.get("sources") == key
+            and r.get("closure_limit") == args.closure}
 
 
 def describe(o):
@@ -242,9 +278,18 @@ def main():
     scenes += [(f"random {k + 1}", random_scene(rng)) for k in range(args.scenes)]
     if not scenes:
         ap.error("nothing to run: give --named or --scenes N")
-    results = []
+    args.sources = sources_key()
+    previous = reusable_results(args, args.sources)
+    results = [previous[i] for i, (n, o) in enumerate(scenes)
+               if i in previous and previous[i]["name"] == n and previous[i]["overrides"] == o]
+    done = {r["index"] for r in results}
+    if results:
+        print(f"[fuzz-scenes] {len(results)} scenes taken from {args.work}/results.json "
+              f"(sources {args.sources})", flush=True)
+    counts = write_outputs(results, len(scenes), args)
     with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        futures = [pool.submit(run_scene, i, n, o, args) for i, (n, o) in enumerate(scenes)]
+        futures = [pool.submit(run_scene, i, n, o, args) for i, (n, o) in enumerate(scenes)
+                   if i not in done]
         for fut in concurrent.futures.as_completed(futures):
             r = fut.result()
             results.append(r)
