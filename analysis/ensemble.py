@@ -9,10 +9,13 @@ leaves; the seed is the folder name's -seed<n>) and writes into FOLDER:
 
   seeds.csv            one row per seed: its engine version(s), grains, e0, D_r in this law's
                        terms, the cyclic stage's end, N_L, cycles to [a], [a]'s strain and tau,
-                       the P_s/P_r medians of the zero-stress phase and of the recovery (|tau| >=
-                       0.5 tau_amp after the onset), Z there, the anisotropy A after the first
-                       consolidation and after reconsolidation at each residual state, and the
-                       residual strain where A changes sign; empty where a seed lacks the phase
+                       the strains of the first three reversals after the onset, the P_s/P_r
+                       medians of the zero-stress phase and of the recovery (|tau| >= 0.5
+                       tau_amp after the onset), Z there, the anisotropy A (at 2 %, and at 1 and
+                       3 %: _1pct, _3pct) after the first consolidation and after
+                       reconsolidation at each residual state, the residual strain where each A
+                       changes sign, the midpoint of [a] and [e], and each state's residual
+                       strain after reconsolidation; empty where a seed lacks the phase
   summary.csv          one row per metric: n, median, the bootstrap 95 % CI of the median
                        (scipy.stats.bootstrap, percentile method, fixed random state), min, max,
                        the paper's value, kind (calibrated or predicted) and verdict
@@ -20,7 +23,8 @@ leaves; the seed is the folder name's -seed<n>) and writes into FOLDER:
   series/a_seed<n>.csv each seed's cyclic series (time, strain, tau, p', P_s, P_r, Z)
   stages.csv           every stage of every seed (the columns of docs/reproduction/stages.csv)
   ensemble_contacts.png   P_s, P_r and Z against strain, every seed and the ensemble's band
-  ensemble_anisotropy.png A against residual strain, every seed, the median and its CI
+  ensemble_anisotropy.png A against residual strain before and after reconsolidation, every
+                          seed, the median and its CI
 
 Units: SI and fractions (strains, P_s, P_r, D_r) in the CSV files, except the columns named
 _kPa. Every file is written to a temporary and renamed. Reads only: it starts no stage.
@@ -48,11 +52,24 @@ import tables as tb  # noqa: E402
 from experiment_stamps import write_if_changed  # noqa: E402
 
 RESIDUAL_STATES = ["a", "b", "c", "d", "e"]
+REVERSALS_AFTER_ONSET = 3
+# A is read at 2 % of the monotonic shears (the columns without a suffix) and at 1 and 3 % (the
+# columns with _1pct, _3pct): {suffix: strain}.
+ANISOTROPY_STRAINS = {"": report.ANISOTROPY_STRAIN, "_1pct": 0.01, "_3pct": 0.03}
 SEED_COLUMNS = (["seed", "engine", "n_grains", "e0", "D_r", "cyclic_end", "N_L", "cycles_to_a",
-                 "a_strain", "a_tau_kPa", "Ps_zero", "Pr_zero", "Ps_recovery", "Pr_recovery",
-                 "Z_recovery", "A_cons"] + [f"A_{s}" for s in RESIDUAL_STATES]
-                + ["A_sign_change_strain"])
+                 "a_strain", "a_tau_kPa"]
+                + [f"reversal_strain_{k}" for k in range(1, REVERSALS_AFTER_ONSET + 1)]
+                + ["Ps_zero", "Pr_zero", "Ps_recovery", "Pr_recovery", "Z_recovery"]
+                + [column for suffix in ANISOTROPY_STRAINS
+                   for column in ([f"A_cons{suffix}"] + [f"A_{s}{suffix}" for s in RESIDUAL_STATES]
+                                  + [f"A_sign_change_strain{suffix}"])]
+                + ["ae_midpoint_strain"] + [f"recon_strain_{s}" for s in RESIDUAL_STATES])
 TEXT_COLUMNS = {"seed", "engine", "cyclic_end"}
+# The paper's value of a metric that has none of its own: A read at 1 or 3 % is held against the
+# paper's A (it names no strain of the monotonic shear).
+PAPER_ALIASES = {f"{base}{suffix}": base for suffix in ANISOTROPY_STRAINS if suffix
+                 for base in (["A_cons"] + [f"A_{s}" for s in RESIDUAL_STATES]
+                              + ["A_sign_change_strain"])}
 SUMMARY_COLUMNS = ["metric", "n", "median", "ci_low", "ci_high", "min", "max", "paper", "kind",
                    "verdict", "paper_source"]
 SERIES_COLUMNS = [("time_s", "time", 1.0), ("step", "step", 1.0),
@@ -118,31 +135,58 @@ def seed_row(tables, seed, bounds=None):
     if cyclic is not None:
         for key in ("N_L", "Ps_zero", "Pr_zero", "Ps_recovery", "Pr_recovery", "Z_recovery"):
             row[key] = cyclic[key]
+        for k, strain in enumerate(reversal_strains_after_onset(cyclic), start=1):
+            row[f"reversal_strain_{k}"] = strain
     if tables.has("a"):
         row["a_strain"] = tables.residual_strain("a")
     a = tables.inspect("a") or {}
     if "tau" in a:
         row["a_tau_kPa"] = a["tau"] * report.KPA
     p0 = tb.reference_pressure(tables)
-    row["A_cons"] = report.monotonic_anisotropy(tables, "cons", p0)["A"]
-    points = []
-    for state in tables.residual_states():
-        A = report.monotonic_anisotropy(tables, state, p0)["A"]
-        row[f"A_{state}"] = A
-        points.append((tables.residual_strain(state), A))
-    crossings = report.sign_changes(points)
-    row["A_sign_change_strain"] = crossings[0] if crossings else None
+    for suffix, strain in ANISOTROPY_STRAINS.items():
+        at_end = suffix == ""  # the 2 % columns as the report reads them
+        row[f"A_cons{suffix}"] = report.monotonic_anisotropy(tables, "cons", p0, strain,
+                                                             at_end)["A"]
+        points = []
+        for state in tables.residual_states():
+            A = report.monotonic_anisotropy(tables, state, p0, strain, at_end)["A"]
+            row[f"A_{state}{suffix}"] = A
+            points.append((tables.residual_strain(state), A))
+        crossings = report.sign_changes(points)
+        row[f"A_sign_change_strain{suffix}"] = crossings[0] if crossings else None
+    states = tables.residual_states()
+    if "a" in states and "e" in states:
+        row["ae_midpoint_strain"] = 0.5 * (tables.residual_strain("a")
+                                           + tables.residual_strain("e"))
+    for state in states:
+        if tables.has(f"recon_{state}"):
+            row[f"recon_strain_{state}"] = tables.residual_strain(f"recon_{state}")
     return row
 
 
-def residual_points(tables):
-    """[(state, residual strain, A)] of the residual states that have A, by strain."""
+def reversal_strains_after_onset(cyclic, count=REVERSALS_AFTER_ONSET):
+    """The strains (fractions) of the first `count` reversals from the half-cycle of initial
+    liquefaction on (the first is the reversal that ends that half-cycle), whatever triggered
+    them (tau_amp regained or the strain cap); fewer where the stage reverses fewer times after
+    the onset, none where it never liquefies. cyclic: seed_spread.cyclic_phases."""
+    initial = cyclic["liquefaction"]["initial"]
+    if initial is None:
+        return []
+    strain = cyclic["rows"]["strain_zx"]
+    return [float(strain[k]) for k in cyclic["liquefaction"]["reversals"] if k >= initial][:count]
+
+
+def residual_points(tables, after_reconsolidation=False):
+    """[(state, residual strain, A)] of the residual states that have A (at 2 %), by strain:
+    the state's strain, or with after_reconsolidation its reconsolidated state's (where the
+    servo left it)."""
     p0 = tb.reference_pressure(tables)
     out = []
     for state in tables.residual_states():
         A = report.monotonic_anisotropy(tables, state, p0)["A"]
-        if A is not None:
-            out.append((state, tables.residual_strain(state), A))
+        name = f"recon_{state}" if after_reconsolidation else state
+        if A is not None and (not after_reconsolidation or tables.has(name)):
+            out.append((state, tables.residual_strain(name), A))
     return sorted(out, key=lambda p: p[1])
 
 
@@ -270,7 +314,7 @@ def summary_rows(seed_rows, paper, calibrated):
         values = present(row.get(metric) for row in seed_rows)
         low, high, note = median_ci(values)
         kind = "calibrated" if metric in calibrated else "predicted"
-        entry = metrics.get(metric)
+        entry = metrics.get(metric, metrics.get(PAPER_ALIASES.get(metric)))
         out.append({"metric": metric, "n": len(values),
                     "median": float(np.median(values)) if values else None,
                     "ci_low": low, "ci_high": high,
@@ -380,14 +424,10 @@ def contacts_figure(curves_by_seed, path):
     plt.close(fig)
 
 
-def anisotropy_figure(points_by_seed, summary, path):
-    """A against the residual strain: every seed's states joined by strain, and per state the
+def anisotropy_panel(ax, points_by_seed, summary, xlabel):
+    """One panel of anisotropy_figure: every seed's states joined by strain, and per state the
     median over the seeds at its median strain, with the bootstrap CI (or the min–max where n
     is too small for one)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(7, 4.8), constrained_layout=True)
     for seed, points in points_by_seed:
         if points:
             ax.plot([p[1] * 100 for p in points], [p[2] for p in points], "o-", lw=0.7,
@@ -410,12 +450,25 @@ def anisotropy_figure(points_by_seed, summary, path):
                     xytext=(6, 6), fontsize=8)
         labelled = True
     ax.axhline(0.0, color="0.5", lw=0.6)
-    ax.set_xlabel("residual strain at the state (%)")
-    ax.set_ylabel("A = (τ₊ + τ₋)/p′₀ after reconsolidation")
-    ax.set_title(f"Anisotropy against residual strain, {len(points_by_seed)} seeds (Fig. 8)",
-                 fontsize=10)
+    ax.set_xlabel(xlabel)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="best")
+
+
+def anisotropy_figure(points_by_seed, recon_points_by_seed, summary, path):
+    """A (at 2 %) against the residual strain, before reconsolidation (the state's strain) and
+    after it (where the reconsolidation's servo left it), side by side."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8), sharey=True, constrained_layout=True)
+    anisotropy_panel(axes[0], points_by_seed, summary,
+                     "residual strain at the state, before reconsolidation (%)")
+    anisotropy_panel(axes[1], recon_points_by_seed, summary,
+                     "residual strain after reconsolidation (%)")
+    axes[0].set_ylabel("A = (τ₊ + τ₋)/p′₀ at ±2 % after reconsolidation")
+    axes[0].legend(fontsize=7, loc="best")
+    fig.suptitle(f"Anisotropy against residual strain, {len(points_by_seed)} seeds (Fig. 8)",
+                 fontsize=10)
     save_figure(fig, path)
     plt.close(fig)
 
@@ -450,11 +503,17 @@ def markdown(seed_rows, summary, stages, calibrated, paper_path, ends):
               "liquefaction (p′ < 0.05 p′₀); cycles_to_a: the cyclic stage's completed cycles; "
               "a_strain, a_tau_kPa: [a]'s residual strain and τ; Ps/Pr_zero: medians over the "
               "zero-stress phase (|τ| < 0.1 τ_amp after the onset); Ps/Pr/Z_recovery: medians "
-              "where |τ| ≥ 0.5 τ_amp again after the onset; A = (τ₊ + τ₋)/p′₀ at ±2 % of the "
+              "where |τ| ≥ 0.5 τ_amp again after the onset; reversal_strain_1..3: the strains "
+              "of the first three reversals from the half-cycle of the onset on, whatever "
+              "triggered them (τ_amp or the strain cap); A = (τ₊ + τ₋)/p′₀ at ±2 % of the "
               "monotonic shears (at their end where they stop short) after the first "
-              "consolidation (cons) and after reconsolidation at each state; "
-              "A_sign_change_strain: the first residual strain where A changes sign "
-              "(analysis/report.py's definitions). D_r is in this law's e_max and e_min "
+              "consolidation (cons) and after reconsolidation at each state, and at ±1 % and "
+              "±3 % (the columns _1pct, _3pct; empty where the shears stop short); "
+              "A_sign_change_strain(_1pct, _3pct): the first residual strain where that A "
+              "changes sign (analysis/report.py's definitions); ae_midpoint_strain: the "
+              "midpoint of [a]'s and [e]'s residual strains, beside which the paper sets the "
+              "sign change; recon_strain_a..e: the residual strain after the state's "
+              "reconsolidation (the servo moves it). D_r is in this law's e_max and e_min "
               "(make density-range); empty where the experiment has no density range. Empty: "
               "the seed lacks the phase or the state.", ""]
     lines += markdown_table(SEED_COLUMNS, [[r[c] for c in SEED_COLUMNS] for r in seed_rows])
@@ -464,7 +523,9 @@ def markdown(seed_rows, summary, stages, calibrated, paper_path, ends):
               f"{RANDOM_STATE}; no CI with fewer than {MIN_SEEDS_FOR_CI} seeds. The paper's "
               f"values and their words are in `{paper_path}`. **kind**: `calibrated` for "
               f"{', '.join(calibrated) or 'no metric'} (set by the calibration: never scored), "
-              "`predicted` for the others. **verdict** of a predicted row: agreement where the "
+              "`predicted` for the others; A read at ±1 % and ±3 % is held against the "
+              "paper's A (it names no strain of the monotonic shear). **verdict** of a "
+              "predicted row: agreement where the "
               "CI and the paper's interval share a value (a point value: the CI contains it, "
               "widened by the tolerance the file names for approximate words), for a claim of "
               "sign (< 0, > 0) only where the whole CI lies on that side; disagreement "
@@ -477,9 +538,10 @@ def markdown(seed_rows, summary, stages, calibrated, paper_path, ends):
               f"over the seeds of each seed's median in {BAND_BINS} equal strain bins, the line "
               "their median.", "",
               "![A against residual strain](ensemble_anisotropy.png)", "",
-              "A after reconsolidation against the state's residual strain, every seed; the "
-              "squares are the median over the seeds at the states' median strain, with the "
-              "CI of summary.csv.", "",
+              "A (at ±2 %) after reconsolidation against the state's residual strain before "
+              "reconsolidation (left) and after it (right: where the servo left it), every "
+              "seed; the squares are the median over the seeds at the states' median strain, "
+              "with the CI of summary.csv.", "",
               "Each seed's cyclic series is `series/a_seed<n>.csv` (time_s, step, cycles, "
               "gamma_zx, tau_kPa, p_kPa, void_ratio, P_s, P_r, Z), from which every number "
               "above can be recomputed."]
@@ -549,8 +611,9 @@ def run(args):
         curves.append((seed, dict(series)))
     if curves:
         contacts_figure(curves, os.path.join(out, "ensemble_contacts.png"))
-    anisotropy_figure([(s, residual_points(t)) for s, t in seeds], summary,
-                      os.path.join(out, "ensemble_anisotropy.png"))
+    anisotropy_figure([(s, residual_points(t)) for s, t in seeds],
+                      [(s, residual_points(t, after_reconsolidation=True)) for s, t in seeds],
+                      summary, os.path.join(out, "ensemble_anisotropy.png"))
     ends = [(r["seed"], r["cyclic_end"]) for r in seed_rows]
     repository = os.path.abspath(os.path.join(HERE, ".."))
     shown = os.path.abspath(args.paper)

@@ -195,10 +195,11 @@ def last_zero_stress_range(strain, zero):
     return float(strain[start]), float(strain[end])
 
 
-def monotonic_anisotropy(tables, base, p0):
-    """tau at +2 % of positive shear, tau at -2 % of negative shear (or at the ends of the
-    stages if they stop short), and A = (tau_pos + tau_neg)/p'0: A < 0 when the negative
-    direction is the stronger (the paper's [a]), > 0 when the positive is."""
+def monotonic_anisotropy(tables, base, p0, strain=ANISOTROPY_STRAIN, at_end=True):
+    """tau at +`strain` (2 %) of positive shear, tau at -`strain` of negative shear, and A =
+    (tau_pos + tau_neg)/p'0: A < 0 when the negative direction is the stronger (the paper's
+    [a]), > 0 when the positive is. Where a stage stops short of the strain: with at_end, tau at
+    its end; without, None unless it ends within 0.1 % of the strain (a stage stopped at it)."""
     result = {"tau_pos": None, "tau_neg": None, "A": None, "strain_note": ""}
     for direction, sign in (("pos", 1.0), ("neg", -1.0)):
         series = tables.series(f"mono_{base}_{direction}")
@@ -208,8 +209,10 @@ def monotonic_anisotropy(tables, base, p0):
         if mask is None:
             continue
         rows = series.rows(mask)
-        value = tb.value_at_strain(rows["strain_zx"], rows["tau"], sign * ANISOTROPY_STRAIN)
+        value = tb.value_at_strain(rows["strain_zx"], rows["tau"], sign * strain)
         if value is None:
+            if not at_end and sign * float(rows["strain_zx"][-1]) < (1.0 - 1e-3) * strain:
+                continue
             value = float(rows["tau"][-1])
             result["strain_note"] = f" (at the end, γ = {pct(rows['strain_zx'][-1])})"
         result["tau_" + direction] = value

@@ -142,6 +142,20 @@ class SummaryRows(unittest.TestCase):
         self.assertEqual(by["N_L"]["verdict"], "no paper value")
         self.assertEqual(by["a_strain"]["verdict"], "no seed has it")
 
+    def test_A_at_1_and_3_percent_is_held_against_the_papers_A(self):
+        with open(PAPER_VALUES, encoding="utf-8") as f:
+            paper = json.load(f)
+        rows = self.rows()
+        for row, value in zip(rows, (0.2, 0.1, 0.3, 0.15)):
+            row["A_a_1pct"] = value  # every seed > 0: against the paper's A_a < 0
+            row["A_sign_change_strain_3pct"] = -0.02
+        by = {r["metric"]: r for r in ensemble.summary_rows(rows, paper, [])}
+        self.assertEqual(by["A_a_1pct"]["paper"], "< 0")
+        self.assertEqual(by["A_a_1pct"]["verdict"], "disagreement")
+        self.assertEqual(by["A_sign_change_strain_3pct"]["paper"], "-0.02")
+        self.assertIn("agreement", by["A_sign_change_strain_3pct"]["verdict"])
+        self.assertEqual(by["recon_strain_a"]["verdict"], "no paper value")
+
     def test_the_shipped_paper_values_name_only_known_metrics(self):
         with open(PAPER_VALUES, encoding="utf-8") as f:
             paper = json.load(f)
@@ -152,6 +166,21 @@ class SummaryRows(unittest.TestCase):
         for metric, entry in paper["metrics"].items():
             self.assertTrue(entry.get("words"), metric)
             self.assertTrue(entry.get("where"), metric)
+
+
+class ReversalsAfterTheOnset(unittest.TestCase):
+    def cyclic(self, initial):
+        strain = np.array([0.0, 0.004, 0.0, -0.004, 0.01, 0.03, -0.02, -0.05, 0.06, -0.07])
+        return {"rows": {"strain_zx": strain},
+                "liquefaction": {"initial": initial, "reversals": [1, 3, 5, 7, 8]}}
+
+    def test_the_first_three_reversals_from_the_onsets_half_cycle_on(self):
+        self.assertEqual(ensemble.reversal_strains_after_onset(self.cyclic(4)),
+                         [0.03, -0.05, 0.06])
+        self.assertEqual(ensemble.reversal_strains_after_onset(self.cyclic(8)), [0.06])
+
+    def test_none_without_liquefaction(self):
+        self.assertEqual(ensemble.reversal_strains_after_onset(self.cyclic(None)), [])
 
 
 class Band(unittest.TestCase):
