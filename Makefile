@@ -20,7 +20,7 @@ $(error LAUNCH must be local or slurm, not '$(LAUNCH)')
 endif
 
 .PHONY: all help deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds timeline \
-  ensemble rate-check rate-ladder dashpot-diagnostics liquefaction-check recovery-check clean format quick paper paper-lab-void-ratio run-experiment docs-reference sweep \
+  ensemble ensemble-rate-check ensemble-rate-kind rate-check rate-ladder dashpot-diagnostics liquefaction-check recovery-check clean format quick paper paper-lab-void-ratio run-experiment docs-reference sweep \
   calibrate modulus-curve modulus-curve-only density-range bench-states stage-rates fuzz-scenes
 
 all: quick ## the default: install missing packages, build, run the quick study with figures
@@ -247,6 +247,33 @@ ensemble: build ## the DAG of EXP once per seed in SEEDS, then the findings' med
 	$(PYTHON) analysis/ensemble.py $(foreach s,$(ENSEMBLE_SEEDS),$(RUNS)/$(EXP)-seed$(s)) \
 	  --out $(ENSEMBLE_OUT) $(if $(ENSEMBLE_CALIBRATED),--calibrated $(ENSEMBLE_CALIBRATED)) \
 	  $(if $(wildcard $(FIG_DENSITY_RANGE)),--density-range $(FIG_DENSITY_RANGE))
+
+# The rate of each stage kind chosen on the ensemble: the ensemble of make ensemble (run first,
+# resumed), then for each kind of RATE_KINDS (default RATE_KIND, cyclic; also consolidation,
+# reconsolidation, monotonic) the same seeds again with that kind's rate keys halved
+# (pipeline/make/rate_kinds.py; the cyclic stage's also halve the branch shears, which run at
+# cyclic.strain_rate) into $(RUNS)/<EXP>-rate-<kind>/<EXP>-seed<n>/: each seed's folder starts
+# as a copy of its ensemble folder, its checkpoints linked, so only that kind's stages and what
+# follows them run again, from the same input checkpoints. Then analysis/ensemble_rate_check.py
+# pairs the runs by seed: ENSEMBLE_OUT/rate_check.csv (the median paired difference of each
+# metric the kind is judged by, its bootstrap CI, the tolerance, the verdict), rate_check.md
+# and rate_check_pairs.csv.
+RATE_KIND ?= cyclic
+RATE_KINDS ?= $(RATE_KIND)
+RATE_RUNS = $(RUNS)/$(EXP)-rate-$(1)
+ensemble-rate-check: build ## the ensemble again with each stage kind of RATE_KINDS (cyclic) at half its rate, paired by seed: ENSEMBLE_OUT/rate_check.csv
+	$(MAKE) --no-print-directory -o build ensemble
+	+@for kind in $(RATE_KINDS); do \
+	  $(MAKE) --no-print-directory -o build ensemble-rate-kind RATE_KIND=$$kind || exit 1; \
+	done
+	$(PYTHON) analysis/ensemble_rate_check.py $(foreach s,$(ENSEMBLE_SEEDS),$(RUNS)/$(EXP)-seed$(s)) \
+	  $(foreach k,$(RATE_KINDS),--half $(k)=$(call RATE_RUNS,$(k))) --out $(ENSEMBLE_OUT)
+
+# One kind of ensemble-rate-check: its half-rate ensemble (no tables).
+ensemble-rate-kind:
+	$(call run_study,experiments/studies/ensemble-rate-check.json,--runs $(call RATE_RUNS,$(RATE_KIND)) \
+	  --var "seeds=$(ENSEMBLE_SEEDS)" --var scope=$(ENSEMBLE_SCOPE) --var strain=$(ENSEMBLE_STRAIN) \
+	  --var kind=$(RATE_KIND) --var reuse=$(RUNS))
 
 # Parameter sweeps: every combination of a sweep file's values is a branch of one DAG, and a
 # stage whose inputs several branches share runs once (pipeline/make/study.py). Results and the

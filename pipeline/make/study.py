@@ -47,8 +47,9 @@ Its rules go to <folder>/study.mk (target study-targets): one target per point w
 stage is dem-shear --travel G, a "to-strain" stage ({"run": "to-strain", "strain": G}) a
 branch's dem-shear --to-strain G, "consolidation" and "reconsolidation" dem-consolidate with
 that section; an "experiment" point is a whole DAG of the experiment with
-numerics.seed set (make seeds, make ensemble; its "scope" all, cons or findings:
-experiment_rule).
+numerics.seed set (make seeds, make ensemble; its "scope" all, cons or findings, and with
+"rate_kind", "rate_factor" and "reuse" one stage kind's rate scaled from the seed's finished
+folder, make ensemble-rate-check: experiment_rule, rate_kinds.py).
 
 Either way make -j runs points side by side, a finished point is never run again, an
 interrupted study resumes, and with make's LAUNCH=slurm every stage runs as a Slurm job
@@ -71,6 +72,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from experiment_stamps import GROUPS, write_if_changed  # noqa: E402
+import rate_kinds  # noqa: E402
 
 # The chain of stages a sweep can run: checkpoint name, stamp group, executable and arguments.
 STAGES = {
@@ -585,6 +587,25 @@ def experiment_rule(study, point, repository, first=True):
             f"RUNS={runs}"]
     scope = point["stage"].get("scope", "all")
     sets = []
+    recipe = []
+    kind = point["stage"].get("rate_kind", "none")
+    if kind != "none":
+        # The whole DAG with one stage kind's rate scaled (make ensemble-rate-check): its rate
+        # keys go into SETS, and the run folder starts as a copy of the seed's folder in
+        # "reuse" (its checkpoints linked, their times kept), so that make re-runs only the
+        # stages the scaled keys reach, from the same input checkpoints.
+        try:
+            scaled = rate_kinds.scaled(kind, study["resolved"],
+                                       float(point["stage"].get("rate_factor", 0.0)))
+        except (rate_kinds.RateError, TypeError, ValueError) as e:
+            raise SweepError(f"point '{point['name']}': {e}")
+        sets += [f"{key}={value_text(value)}" for key, value in scaled]
+        reuse = point["stage"].get("reuse")
+        if reuse:
+            name = f"{study['experiment']}-seed{seed}"
+            recipe.append("\t" + make_command([
+                os.path.join(repository, "pipeline", "make", "rate_kinds.py"),
+                "link-run", os.path.join(reuse, name), os.path.join(runs, name)]))
     if scope == "cons":
         folder = os.path.join(runs, f"{study['experiment']}-seed{seed}")
         goals = [os.path.join(folder, "mono_cons_pos.h5"), os.path.join(folder, "mono_cons_neg.h5")]
@@ -596,15 +617,15 @@ def experiment_rule(study, point, repository, first=True):
                 raise SweepError(f"point '{point['name']}': scope findings needs a positive "
                                  f"'monotonic_strain', got {strain!r}")
             if float(strain) < float(dotted(study["resolved"], "monotonic.max_strain")):
-                sets = [f"SETS=monotonic.max_strain={value_text(float(strain))}"]
+                sets.insert(0, f"monotonic.max_strain={value_text(float(strain))}")
     else:
         raise SweepError(f"point '{point['name']}': scope must be one of "
                          f"{', '.join(EXPERIMENT_SCOPES)}, not '{scope}'")
     target = "point-" + point["name"]
-    dag = base + [f"SEED={seed}"] + sets + goals
+    dag = base + [f"SEED={seed}"] + ([f"SETS={' '.join(sets)}"] if sets else []) + goals
     figures = base[:-2] + [f"EXP={study['experiment']}-seed{seed}", f"RUNS={runs}",
                            "figures-only"]
-    return [f".PHONY: {target}", f"{target}:",
+    return [f".PHONY: {target}", f"{target}:"] + recipe + [
             "\t$(MAKE) " + make_command(dag[1:]),
             "\t$(MAKE) " + make_command(figures[1:]), ""]
 

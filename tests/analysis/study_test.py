@@ -218,6 +218,32 @@ class SideStudies(unittest.TestCase):
                     encoding="utf-8").read()
         self.assertNotIn("SETS=", text)
 
+    def test_an_ensemble_at_half_a_kinds_rate_scales_its_keys_from_the_seeds_folders(self):
+        reuse = os.path.join(self.scratch.name, "full")
+        half = self.load("ensemble-rate-check", {"seeds": "1 2", "strain": "0.004",
+                                                 "kind": "cyclic", "reuse": reuse})
+        text = open(study.write_study_makefile(half, self.bin, repository=SOURCE),
+                    encoding="utf-8").read()
+        # tiny's cyclic.strain_rate is 20 1/s; the second seed keeps the shortened shears
+        self.assertIn("SEED=1 SETS=cyclic.strain_rate=10.0 run-experiment", text)
+        self.assertIn("SEED=2 'SETS=monotonic.max_strain=0.004 cyclic.strain_rate=10.0' "
+                      "run-experiment", text)
+        self.assertIn(f"rate_kinds.py link-run {os.path.join(reuse, 'tiny-seed2')} "
+                      f"{os.path.join(self.runs, 'tiny-seed2')}", text)
+        for kind, words in (("monotonic", "SETS=monotonic.strain_rate=10.0"),
+                            ("consolidation", "SETS=consolidation.max_strain_rate=0.5"),
+                            ("reconsolidation", "SETS=reconsolidation.max_strain_rate=0.5")):
+            other = self.load("ensemble-rate-check", {"seeds": "1", "kind": kind})
+            text = open(study.write_study_makefile(other, self.bin, repository=SOURCE),
+                        encoding="utf-8").read()
+            self.assertIn(f"SEED=1 {words} run-experiment", text, kind)
+        # with rate_mode inertial the inertial number and its cap are halved together
+        inertial = dict(self.tiny)
+        inertial["cyclic"] = {**self.tiny["cyclic"], "rate_mode": "inertial"}
+        point = dict(half["points"][0])
+        words = study.experiment_rule({**half, "resolved": inertial}, point, SOURCE)[3]
+        self.assertIn("SETS=cyclic.target_inertial_number=5e-05 cyclic.strain_rate=10.0", words)
+
     def test_bad_variables_and_studies_are_refused_with_one_line(self):
         bad = os.path.join(self.scratch.name, "bad.json")
         no_strain = os.path.join(self.scratch.name, "no_strain.json")
@@ -228,6 +254,8 @@ class SideStudies(unittest.TestCase):
             ("rate-ladder", ["--var", "strain=2"], "at most"),
             ("rate-ladder", ["--var", "speed=2"], "no variable speed"),
             ("rate-ladder", ["--var", "rates"], "NAME=VALUE"),
+            ("ensemble-rate-check", ["--var", "kind=specimen"], "must be one of"),
+            ("ensemble-rate-check", ["--var", "factor=0"], "must be positive"),
             (bad, [], "starts from '@nowhere'"),
             (no_strain, [], "point 'p': a to-strain stage needs a 'strain'"),
         ]
