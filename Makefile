@@ -232,7 +232,7 @@ seeds: build ## the DAG of EXP once per seed in SEEDS, and the anisotropy spread
 # otherwise), then analysis/ensemble.py's tables and figures in ENSEMBLE_OUT: seeds.csv,
 # summary.csv (median, bootstrap CI, the paper's value, calibrated or predicted, verdict),
 # ensemble.md, series/a_seed<n>.csv, stages.csv. ENSEMBLE_SCOPE=findings (the default) stops
-# the monotonic shears of every seed but the first at ENSEMBLE_STRAIN (A is read at 2 %; the
+# the monotonic shears of every seed but the first at ENSEMBLE_STRAIN (A is read at 1, 2 and 3 %; the
 # first seed keeps the experiment's monotonic.max_strain for Figs 7-8); all runs every seed in
 # full. ENSEMBLE_CALIBRATED names the calibrated metrics (default: experiments/reference/paper-values.json's
 # list). Publishing the paper's ensemble: ENSEMBLE_OUT=docs/reproduction/ensemble.

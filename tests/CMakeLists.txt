@@ -76,6 +76,13 @@ add_test(NAME e2e.ensemble
                  ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
 set_tests_properties(e2e.ensemble PROPERTIES LABELS e2e TIMEOUT 600 RUN_SERIAL TRUE
                      ENVIRONMENT ${dem_test_environment})
+# make ensemble-rate-check EXP=tiny: the two seeds again with the cyclic stage and with the
+# monotonic shears at half their rates, paired by seed (rate_check.csv).
+add_test(NAME e2e.ensemble_rate_check
+         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/e2e/ensemble_rate_check_test.py
+                 ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+set_tests_properties(e2e.ensemble_rate_check PROPERTIES LABELS e2e TIMEOUT 900 RUN_SERIAL TRUE
+                     ENVIRONMENT ${dem_test_environment})
 dem_test_folder(analysis_tests analysis dem_pipeline dem_analysis)
 # The analysis tests run the tools and the stages as programs.
 if(TARGET analysis_tests)

@@ -576,7 +576,7 @@ def experiment_rule(study, point, repository, first=True):
     only the specimen, the consolidation and both monotonic shears from it; "findings" the
     whole DAG with the monotonic shears of every point but the study's first stopped at the
     stage's "monotonic_strain" (the DAG's SETS monotonic.max_strain), where the experiment's
-    own monotonic.max_strain is larger: what the findings read (the anisotropy A at 2 %) without
+    own monotonic.max_strain is larger: what the findings read (the anisotropy A at 1, 2 and 3 %) without
     the strain that only the figures of the first seed show."""
     overrides = dict(point["overrides"])
     if set(overrides) - {"numerics.seed"} or "numerics.seed" not in overrides:

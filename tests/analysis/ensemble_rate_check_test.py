@@ -141,6 +141,39 @@ class RateKinds(unittest.TestCase):
                 rate_kinds.link_run(os.path.join(scratch, "none"), os.path.join(scratch, "c"))
 
 
+class FakeTables:
+    def __init__(self, hashes, residual=("a", "b")):
+        self.hashes, self.residual = hashes, list(residual)
+
+    def state_hash(self, name):
+        return self.hashes.get(name)
+
+    def residual_states(self):
+        return self.residual
+
+    def has(self, name, suffix="series.csv"):
+        return name in self.hashes
+
+
+class SameInputs(unittest.TestCase):
+    def test_each_kind_starts_from_its_own_checkpoints(self):
+        t = FakeTables({"consolidated": "h", "recon_a": "r", "recon_b": "s"})
+        self.assertEqual(erc.shared_inputs("cyclic", t), ["consolidated"])
+        self.assertEqual(erc.shared_inputs("reconsolidation", t), ["a", "b"])
+        self.assertEqual(erc.shared_inputs("monotonic", t),
+                         ["consolidated", "recon_a", "recon_b"])
+        self.assertEqual(erc.shared_inputs("consolidation", t), ["specimen"])
+
+    def test_a_different_input_state_is_refused(self):
+        full = FakeTables({"consolidated": "h1", "recon_a": "r", "recon_b": "s"})
+        erc.check_same_inputs("cyclic", 3, full, FakeTables({"consolidated": "h1"}))
+        with self.assertRaisesRegex(erc.RateCheckError, "seed 3, cyclic: consolidated differs"):
+            erc.check_same_inputs("cyclic", 3, full, FakeTables({"consolidated": "h2"}))
+        with self.assertRaisesRegex(erc.RateCheckError, "no state hash of recon_b"):
+            erc.check_same_inputs("monotonic", 3, full,
+                                  FakeTables({"consolidated": "h1", "recon_a": "r"}))
+
+
 class StampRates(unittest.TestCase):
     def test_the_rates_come_from_the_run_folders_stamp(self):
         with tempfile.TemporaryDirectory() as scratch:
