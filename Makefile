@@ -267,7 +267,8 @@ ensemble-rate-check: build ## the ensemble again with each stage kind of RATE_KI
 	  $(MAKE) --no-print-directory -o build ensemble-rate-kind RATE_KIND=$$kind || exit 1; \
 	done
 	$(PYTHON) analysis/ensemble_rate_check.py $(foreach s,$(ENSEMBLE_SEEDS),$(RUNS)/$(EXP)-seed$(s)) \
-	  $(foreach k,$(RATE_KINDS),--half $(k)=$(call RATE_RUNS,$(k))) --out $(ENSEMBLE_OUT)
+	  $(foreach k,$(RATE_KINDS),--half $(k)=$(call RATE_RUNS,$(k))) --out $(ENSEMBLE_OUT) \
+	  --config $(EXPERIMENTS)/$(EXP).json --bin $(BIN)
 
 # One kind of ensemble-rate-check: its half-rate ensemble (no tables).
 ensemble-rate-kind:

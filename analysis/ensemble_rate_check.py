@@ -3,12 +3,14 @@
 seeds paired with the same seeds run again with one stage kind at half its rate.
 
     ensemble_rate_check.py RUN_FOLDER ... --half KIND=RUNS_ROOT [--half ...] --out FOLDER
+                           --config EXPERIMENT.json [--bin build/bin]
 
 RUN_FOLDER: the ensemble's seeds, runs/<exp>-seed<n> (make ensemble). Each --half names a stage
 kind (pipeline/make/rate_kinds.py: consolidation, cyclic, reconsolidation, monotonic) and the
 runs folder of its ensemble at the scaled rate, whose seed n is RUNS_ROOT/<exp>-seed<n>. Both
 runs of a seed must have started the kind's stages from the same checkpoints (equal state
-hashes) and differ in its rate keys (their params/ stamps). For every metric the kind is judged
+hashes) and differ in its rate keys (their params/ stamps, with the experiment's defaults from
+BIN/dem-config --resolve for the keys it leaves out). For every metric the kind is judged
 by (rate_kinds.METRICS), the paired differences half − full over the seeds give the median and
 its bootstrap 95 % CI (analysis/ensemble.py's median_ci: scipy.stats.bootstrap, percentile
 method, fixed random state); the verdict is "passes" where the CI lies within ± the tolerance
@@ -41,6 +43,7 @@ import ensemble  # noqa: E402
 import rate_kinds  # noqa: E402
 import tables as tb  # noqa: E402
 from experiment_stamps import write_if_changed  # noqa: E402
+from study import SweepError, resolve_experiment  # noqa: E402
 
 COLUMNS = ["stage_kind", "metric", "rate", "half_rate", "n_seeds", "median_diff", "ci_low",
            "ci_high", "tolerance", "verdict", "rate_keys", "seeds_one_rate_only"]
@@ -110,15 +113,23 @@ def metric_row(kind, metric, rate, half_rate, keys, pairs):
 
 # --- Reading the runs -----------------------------------------------------------------------
 
-def stamp_rates(folder, kind):
-    """[(key, value)] of the kind's rate keys in a run folder's parameter stamp."""
+def stamp_rates(folder, kind, defaults=None):
+    """[(key, value)] of the kind's rate keys in a run folder's parameter stamp, which holds the
+    experiment's sections as written (with the DAG's SETS): a key it lacks has the value of
+    `defaults`, the experiment with every default filled in (dem-config --resolve)."""
     group = rate_kinds.kind_of(kind)["group"]
     path = os.path.join(folder, "params", group + ".json")
     try:
         with open(path, encoding="utf-8") as f:
-            sections = json.load(f)
+            stamp = json.load(f)
     except (OSError, ValueError) as e:
         raise RateCheckError(f"{path}: {e} (run its DAG first)")
+    sections = {}
+    for name in set(stamp) | set(defaults or {}):
+        default, given = (defaults or {}).get(name), stamp.get(name)
+        if isinstance(default, dict) or isinstance(given, dict):
+            sections[name] = {**(default if isinstance(default, dict) else {}),
+                              **(given if isinstance(given, dict) else {})}
     try:
         keys = rate_kinds.rate_keys(kind, sections)
         return [(key, rate_kinds.value(sections, key)) for key in keys]
@@ -159,23 +170,25 @@ def load_tables(folder):
     return tb.Tables(tables_folder)
 
 
-def rates_of(folders, kind):
+def rates_of(folders, kind, defaults):
     """The kind's rate keys and values, the same in every folder."""
-    found = {tuple(stamp_rates(f, kind)) for f in folders}
+    found = {tuple(stamp_rates(f, kind, defaults)) for f in folders}
     if len(found) != 1:
         raise RateCheckError(f"{kind}: the runs' rates differ from seed to seed: "
                              f"{sorted(found)}")
     return list(found.pop())
 
 
-def check_kind(kind, full_folders, root):
-    """The rows of one stage kind: its ensemble (full_folders) against the one in root."""
+def check_kind(kind, full_folders, root, defaults):
+    """The rows of one stage kind: its ensemble (full_folders) against the one in root;
+    defaults: the resolved experiment, for the rate keys the stamps leave to their default."""
     half_folders = [os.path.join(root, os.path.basename(f.rstrip("/"))) for f in full_folders]
     for folder in half_folders:
         if not os.path.isdir(folder):
             raise RateCheckError(f"{folder}: no run of this seed at the scaled rate (make "
                                  f"ensemble-rate-check RATE_KIND={kind})")
-    full_rates, half_rates = rates_of(full_folders, kind), rates_of(half_folders, kind)
+    full_rates = rates_of(full_folders, kind, defaults)
+    half_rates = rates_of(half_folders, kind, defaults)
     if [k for k, _ in full_rates] != [k for k, _ in half_rates]:
         raise RateCheckError(f"{kind}: the runs set its rate by other keys "
                              f"({full_rates} and {half_rates})")
@@ -251,9 +264,13 @@ def run(args):
         halves.append((kind, root))
     if len({k for k, _ in halves}) != len(halves):
         raise RateCheckError("--half names a stage kind twice")
+    try:
+        defaults = resolve_experiment(args.config, args.bin)
+    except SweepError as e:
+        raise RateCheckError(f"{args.config}: {e}")
     rows, pair_rows = [], []
     for kind, root in halves:
-        more, more_pairs = check_kind(kind, args.runs, root)
+        more, more_pairs = check_kind(kind, args.runs, root, defaults)
         rows += more
         pair_rows += more_pairs
     os.makedirs(args.out, exist_ok=True)
@@ -272,6 +289,10 @@ def main():
     parser.add_argument("--half", action="append", required=True, metavar="KIND=RUNS_ROOT",
                         help="a stage kind and the runs folder of its ensemble at half the rate")
     parser.add_argument("--out", required=True, help="the folder to write the tables into")
+    parser.add_argument("--config", required=True,
+                        help="the experiment file (its defaults fill the rate keys a stamp lacks)")
+    parser.add_argument("--bin", default=os.path.join(HERE, "..", "build", "bin"),
+                        help="the folder of dem-config (default build/bin)")
     args = parser.parse_args()
     try:
         rows = run(args)

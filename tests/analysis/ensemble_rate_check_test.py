@@ -184,6 +184,15 @@ class StampRates(unittest.TestCase):
             self.assertEqual(erc.stamp_rates(scratch, "cyclic"), [("cyclic.strain_rate", 2.5)])
             with self.assertRaisesRegex(erc.RateCheckError, "monotonic.json"):
                 erc.stamp_rates(scratch, "monotonic")
+            # a key the stamp leaves out has the experiment's default
+            with open(os.path.join(scratch, "params", "reconsolidation.json"), "w",
+                      encoding="utf-8") as f:
+                json.dump({"reconsolidation": {"p_target": 1e5}}, f)
+            self.assertEqual(erc.stamp_rates(scratch, "reconsolidation",
+                                             {"reconsolidation": {"max_strain_rate": 1.0}}),
+                             [("reconsolidation.max_strain_rate", 1.0)])
+            with self.assertRaisesRegex(erc.RateCheckError, "no key"):
+                erc.stamp_rates(scratch, "reconsolidation")
 
 
 if __name__ == "__main__":

@@ -166,7 +166,9 @@ class EnsembleRateCheck(unittest.TestCase):
                   "are not below"))
         for args, why in cases:
             done = subprocess.run(["/usr/bin/python3", script, *args, "--out",
-                                   os.path.join(self.scratch.name, "bad")],
+                                   os.path.join(self.scratch.name, "bad"), "--config",
+                                   os.path.join(SOURCE, "experiments", "tiny.json"), "--bin",
+                                   os.path.join(BUILD, "bin")],
                                   capture_output=True, text=True)
             self.assertEqual(done.returncode, 1, (args, done.stderr))
             self.assertEqual(len(done.stderr.strip().splitlines()), 1, done.stderr)
