@@ -159,9 +159,17 @@ def seed_row(tables, seed, bounds=None):
         row["ae_midpoint_strain"] = 0.5 * (tables.residual_strain("a")
                                            + tables.residual_strain("e"))
     for state in states:
-        if tables.has(f"recon_{state}"):
-            row[f"recon_strain_{state}"] = tables.residual_strain(f"recon_{state}")
+        row[f"recon_strain_{state}"] = strain_after_reconsolidation(tables, state)
     return row
+
+
+def strain_after_reconsolidation(tables, state):
+    """The shear strain gamma_zx at the end of the state's reconsolidation, where its servo left
+    it (the lineage's residual_strain stays the state's own); None without recon_<state>."""
+    series = tables.series(f"recon_{state}")
+    if series is None or not len(series["strain_zx"]):
+        return None
+    return float(series["strain_zx"][-1])
 
 
 def reversal_strains_after_onset(cyclic, count=REVERSALS_AFTER_ONSET):
@@ -184,9 +192,10 @@ def residual_points(tables, after_reconsolidation=False):
     out = []
     for state in tables.residual_states():
         A = report.monotonic_anisotropy(tables, state, p0)["A"]
-        name = f"recon_{state}" if after_reconsolidation else state
-        if A is not None and (not after_reconsolidation or tables.has(name)):
-            out.append((state, tables.residual_strain(name), A))
+        strain = strain_after_reconsolidation(tables, state) if after_reconsolidation \
+            else tables.residual_strain(state)
+        if A is not None and strain is not None:
+            out.append((state, strain, A))
     return sorted(out, key=lambda p: p[1])
 
 

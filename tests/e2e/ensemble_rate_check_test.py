@@ -141,8 +141,11 @@ class EnsembleRateCheck(unittest.TestCase):
         for r in rows:
             float(r["A_a_1pct"])  # tiny shears monotonically to 1 %
             self.assertEqual(r["A_a_3pct"], "")  # and not to 3 %
-            self.assertNotEqual(r["A_a_1pct"], r["A_a"])
-            float(r["recon_strain_a"])
+            # tiny stops at 1 %, so the 2 % column reads A at the shears' end: the 1 % value
+            self.assertAlmostEqual(float(r["A_a_1pct"]), float(r["A_a"]), delta=1e-3)
+            # the reconsolidation's servo moves the strain the branch left
+            self.assertNotEqual(float(r["recon_strain_b"]), -0.004)
+            self.assertAlmostEqual(float(r["recon_strain_b"]), -0.004, delta=0.002)
         with open(os.path.join(self.out, "rate_check.md"), encoding="utf-8") as f:
             self.assertIn("**cyclic** (cyclic.strain_rate (1/s): 20 → 10)", f.read())
 
