@@ -903,14 +903,6 @@ uint32_t System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, Pa
       const LaneQuads f(force), m1(moment1), m2(moment2);
       vq* force_sum = reinterpret_cast<vq*>(inner_force.data());
       vq* torque_sum = reinterpret_cast<vq*>(inner_torque.data());
-      for (uint32_t bits = touching; bits; bits &= bits - 1) {
-        const int l = __builtin_ctz(bits);
-        const uint32_t a = static_cast<uint32_t>(h.i[l]), b = static_cast<uint32_t>(h.j[l]);
-        force_sum[a] -= f[l];
-        torque_sum[a] += m1[l];
-        force_sum[b] += f[l];
-        torque_sum[b] += m2[l];
-      }
       if constexpr (ledger_dashpots) {
         const LaneQuads df(damp_force), dm1(damp_moment1), dm2(damp_moment2);
         vq* damp_force_sum = reinterpret_cast<vq*>(inner_damp_force.data());
@@ -918,10 +910,23 @@ uint32_t System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, Pa
         for (uint32_t bits = touching; bits; bits &= bits - 1) {
           const int l = __builtin_ctz(bits);
           const uint32_t a = static_cast<uint32_t>(h.i[l]), b = static_cast<uint32_t>(h.j[l]);
+          force_sum[a] -= f[l];
+          torque_sum[a] += m1[l];
+          force_sum[b] += f[l];
+          torque_sum[b] += m2[l];
           damp_force_sum[a] -= df[l];
           damp_torque_sum[a] += dm1[l];
           damp_force_sum[b] += df[l];
           damp_torque_sum[b] += dm2[l];
+        }
+      } else {
+        for (uint32_t bits = touching; bits; bits &= bits - 1) {
+          const int l = __builtin_ctz(bits);
+          const uint32_t a = static_cast<uint32_t>(h.i[l]), b = static_cast<uint32_t>(h.j[l]);
+          force_sum[a] -= f[l];
+          torque_sum[a] += m1[l];
+          force_sum[b] += f[l];
+          torque_sum[b] += m2[l];
         }
       }
     }
@@ -1126,24 +1131,29 @@ void System::compute_forces_with(const Law& law) {
       const double* fi = inner_f[i].v;
       const double* ti = inner_t[i].v;
       Vec3 f(fi[0], fi[1], fi[2]), t(ti[0], ti[1], ti[2]);
-      for (uint32_t s = offset[i]; s < end; ++s) {
-        const uint32_t k = slot[s];
-        if (only_own && (k < own_begin || k >= own_end)) return false;
-        f += shares[k].force;
-        t += shares[k].torque;
-      }
-      force[i] = f;
-      torque[i] = t;
       if constexpr (ledger_dashpots) {
         const double* dfi = inner_df[i].v;
         const double* dti = inner_dt[i].v;
         Vec3 df(dfi[0], dfi[1], dfi[2]), dm(dti[0], dti[1], dti[2]);
         for (uint32_t s = offset[i]; s < end; ++s) {
-          df += damp_shares[slot[s]].force;
-          dm += damp_shares[slot[s]].torque;
+          const uint32_t k = slot[s];
+          if (only_own && (k < own_begin || k >= own_end)) return false;
+          f += shares[k].force;
+          t += shares[k].torque;
+          df += damp_shares[k].force;
+          dm += damp_shares[k].torque;
         }
         power_change[i] = df.dot(f) * inv_mass[i] + dm.dot(t) * inv_inertia[i];
+      } else {
+        for (uint32_t s = offset[i]; s < end; ++s) {
+          const uint32_t k = slot[s];
+          if (only_own && (k < own_begin || k >= own_end)) return false;
+          f += shares[k].force;
+          t += shares[k].torque;
+        }
       }
+      force[i] = f;
+      torque[i] = t;
       return true;
     };
     std::vector<uint32_t>& shared = border_particles[thread].index;
