@@ -903,17 +903,22 @@ uint32_t System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, Pa
       const LaneQuads f(force), m1(moment1), m2(moment2);
       vq* force_sum = reinterpret_cast<vq*>(inner_force.data());
       vq* torque_sum = reinterpret_cast<vq*>(inner_torque.data());
+      auto add_lane = [&](int l, uint32_t a, uint32_t b) __attribute__((always_inline)) {
+        force_sum[a] -= f[l];
+        torque_sum[a] += m1[l];
+        force_sum[b] += f[l];
+        torque_sum[b] += m2[l];
+      };
       if constexpr (ledger_dashpots) {
+        // In the same pass as the forces: a second pass over the lanes cost 1.2 ns more per
+        // contact-step (N20000, one thread).
         const LaneQuads df(damp_force), dm1(damp_moment1), dm2(damp_moment2);
         vq* damp_force_sum = reinterpret_cast<vq*>(inner_damp_force.data());
         vq* damp_torque_sum = reinterpret_cast<vq*>(inner_damp_torque.data());
         for (uint32_t bits = touching; bits; bits &= bits - 1) {
           const int l = __builtin_ctz(bits);
           const uint32_t a = static_cast<uint32_t>(h.i[l]), b = static_cast<uint32_t>(h.j[l]);
-          force_sum[a] -= f[l];
-          torque_sum[a] += m1[l];
-          force_sum[b] += f[l];
-          torque_sum[b] += m2[l];
+          add_lane(l, a, b);
           damp_force_sum[a] -= df[l];
           damp_torque_sum[a] += dm1[l];
           damp_force_sum[b] += df[l];
@@ -922,11 +927,7 @@ uint32_t System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, Pa
       } else {
         for (uint32_t bits = touching; bits; bits &= bits - 1) {
           const int l = __builtin_ctz(bits);
-          const uint32_t a = static_cast<uint32_t>(h.i[l]), b = static_cast<uint32_t>(h.j[l]);
-          force_sum[a] -= f[l];
-          torque_sum[a] += m1[l];
-          force_sum[b] += f[l];
-          torque_sum[b] += m2[l];
+          add_lane(l, static_cast<uint32_t>(h.i[l]), static_cast<uint32_t>(h.j[l]));
         }
       }
     }

@@ -7,7 +7,6 @@ table is half − full; a second make runs no stage; bad input gives one line an
 
 Usage: ensemble_rate_check_test.py SOURCE_DIR BUILD_DIR
 """
-import csv
 import json
 import os
 import subprocess
@@ -16,6 +15,9 @@ import tempfile
 import time
 import unittest
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import make_driver  # noqa: E402
+
 SOURCE = BUILD = None  # set from the command line
 ISSUE_COLUMNS = ["stage_kind", "metric", "rate", "half_rate", "n_seeds", "median_diff",
                  "ci_low", "ci_high", "tolerance", "verdict"]
@@ -23,17 +25,10 @@ KINDS = ("cyclic", "monotonic")
 
 
 def make(*args):
-    environment = {k: v for k, v in os.environ.items()
-                   if k not in ("MAKEFLAGS", "MAKELEVEL", "MFLAGS", "LAUNCH", "SEEDS")}
-    return subprocess.run(["make", "--no-print-directory", "-C", SOURCE, "-j2", "-o", "build",
-                           f"BUILD={BUILD}", "PYTHON=/usr/bin/python3", *args],
-                          capture_output=True, text=True, env=environment)
+    return make_driver.make(SOURCE, BUILD, *args)
 
 
-def read_csv(path):
-    with open(path, newline="", encoding="utf-8") as f:
-        reader = csv.DictReader(f)
-        return reader.fieldnames, list(reader)
+read_csv = make_driver.read_csv
 
 
 class EnsembleRateCheck(unittest.TestCase):

@@ -7,7 +7,6 @@ experiment's; a second make runs no stage; bad input gives one line and a non-ze
 
 Usage: ensemble_test.py SOURCE_DIR BUILD_DIR
 """
-import csv
 import os
 import subprocess
 import sys
@@ -15,23 +14,18 @@ import tempfile
 import time
 import unittest
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import make_driver  # noqa: E402
+
 SOURCE = BUILD = None  # set from the command line
 STRAIN = 0.005  # below tiny's monotonic.max_strain of 1 %
 
 
 def make(*args):
-    environment = {k: v for k, v in os.environ.items()
-                   if k not in ("MAKEFLAGS", "MAKELEVEL", "MFLAGS", "LAUNCH", "SEEDS")}
-    # The build is the test's prerequisite (ctest after make build), not the target's.
-    return subprocess.run(["make", "--no-print-directory", "-C", SOURCE, "-j2", "-o", "build",
-                           f"BUILD={BUILD}", "PYTHON=/usr/bin/python3", *args],
-                          capture_output=True, text=True, env=environment)
+    return make_driver.make(SOURCE, BUILD, *args)
 
 
-def read_csv(path):
-    with open(path, newline="", encoding="utf-8") as f:
-        reader = csv.DictReader(f)
-        return reader.fieldnames, list(reader)
+read_csv = make_driver.read_csv
 
 
 def own_strain(series_csv):
