@@ -1183,8 +1183,8 @@ void System::compute_forces_with(const Law& law) {
     // The pairs booked the dashpots' work at the velocities the forces were computed from,
     // half a step old; the leap-frog's energy moves at the velocities of this step's instant,
     // v + (dt/2) F/m and w + (dt/2) T/I, and the difference is, summed over the particles,
-    // (dt/2) (F_d . F / m + M_d . T / I) dt. Without it the ledger over-booked the heat of a
-    // strong dashpot by a part lambda dt / 2 of it, with lambda the rate at which the dashpots
+    // (dt/2) (F_d . F / m + M_d . T / I) dt. Without it the ledger would over-book the heat
+    // of a strong dashpot by a part lambda dt / 2 of it, lambda the rate at which the dashpots
     // damp the particle. Added in particle order, whatever the threads.
     double change = 0.0;
     for (size_t i = 0; i < p.size(); ++i) change += damp_power_change[i];

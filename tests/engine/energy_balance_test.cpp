@@ -57,7 +57,7 @@ TEST(EnergyBalance, ReversedShearStillDoesPositiveWork) {
 
 TEST(EnergyBalance, DashpotHeatIsTheSmallStepLimitAndTheClosureConverges) {
   // The same 75 us of shear at the step and at half of it. Measured: the dashpot heat moves by
-  // 1.3e-4 of itself (booked at the force's own half-step-old velocities alone it was 0.85 %
+  // 1.3e-4 of itself (booked at the force's own half-step-old velocities alone it is 0.85 %
   // above the limit at this step, a part lambda dt / 2 of it), and the closure falls to a third.
   System coarse = test::sheared_bench_packing(10.0, stable_dt);
   const Balance c = run_and_balance(coarse, 1000);
