@@ -38,6 +38,7 @@ DOUBLE_AMPLITUDE = 0.075    # double-amplitude shear strain criterion
 ZERO_STRESS_RATIO = 0.1     # zero-stress phase: |tau| < 0.1 tau_amp
 RECOVERED_RATIO = 0.5       # recovered after liquefaction: |tau| >= 0.5 tau_amp
 ANISOTROPY_STRAIN = 0.02    # strain at which the two monotonic directions are compared
+A_SIGN_CHANGE_STRAINS = (0.01, 0.02, 0.03)  # the strains the sign change is also read at
 
 KPA = 1e-3
 
@@ -715,6 +716,22 @@ def main():
     summary_rows.append(("residual strain where the monotonic anisotropy A changes sign",
                          ", ".join(pct(c) for c in crossings_A) or "– (no sign change)",
                          "≈ −2 % ([c]); not the midpoint −1.15 %"))
+    # The paper names no strain of the monotonic shear at which it reads the anisotropy: the
+    # sign change with A read at 1, 2 and 3 % says how much the choice moves it.
+    by_strain = []
+    for strain in A_SIGN_CHANGE_STRAINS:
+        points = [(tables.residual_strain(state) if state in present else None,
+                   monotonic_anisotropy(tables, state, p0, strain, at_end=False)["A"])
+                  for state in ["a"] + branches]
+        found = sign_changes(points)
+        by_strain.append(f"{strain * 100:.0f} %: " + (", ".join(pct(c) for c in found) or "none"))
+    summary_rows.append(("the same with A read at ±1, ±2 and ±3 % of the monotonic shears",
+                         "; ".join(by_strain), "≈ −2 % ([c]); the paper reads A at no stated strain"))
+    if "a" in present and "e" in present:
+        midpoint = 0.5 * (tables.residual_strain("a") + tables.residual_strain("e"))
+        summary_rows.append(("the midpoint of [a]'s and [e]'s residual strains",
+                             pct(midpoint), "−1.15 % (of −5.1 and +2.8 %), where the paper's "
+                             "anisotropy does not vanish"))
     summary_rows.append(("residual strain where the fabric a_xz changes sign",
                          ", ".join(pct(c) for c in crossings_axz) or "– (no sign change)",
                          "≈ −2 % ([c] nearly isotropic)"))
