@@ -860,31 +860,24 @@ uint32_t System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, Pa
     store_column(pl.normal_spring.data(), pair, select(touch, out.normal_spring, vd{}), count,
                  full);
     if constexpr (!Inner) {
-      // Subtracting F and adding -F give the same bits, so particle 1's share is -F.
-      alignas(64) double lane[9][lanes];
-      const vd* parts[] = {&force.x,   &force.y,   &force.z,   &moment1.x, &moment1.y,
-                           &moment1.z, &moment2.x, &moment2.y, &moment2.z};
-      for (int q = 0; q < 9; ++q) store(lane[q], *parts[q]);
-      for (int l = 0; l < count; ++l) {
-        PairList::Share* s = &pl.share[2 * (static_cast<uint32_t>(pair[l]) - first_crossing)];
-        s[0].force = Vec3(-lane[0][l], -lane[1][l], -lane[2][l]);
-        s[0].torque = Vec3(lane[3][l], lane[4][l], lane[5][l]);
-        s[1].force = Vec3(lane[0][l], lane[1][l], lane[2][l]);
-        s[1].torque = Vec3(lane[6][l], lane[7][l], lane[8][l]);
-      }
-      if constexpr (ledger_dashpots) {
-        const vd* damp_parts[] = {&damp_force.x,   &damp_force.y,   &damp_force.z,
-                                  &damp_moment1.x, &damp_moment1.y, &damp_moment1.z,
-                                  &damp_moment2.x, &damp_moment2.y, &damp_moment2.z};
-        for (int q = 0; q < 9; ++q) store(lane[q], *damp_parts[q]);
+      // Each end's share of a force on 2 and its two moments, into `shares` (two per crossing
+      // pair). Subtracting F and adding -F give the same bits, so particle 1's share is -F.
+      auto put_shares = [&](PairList::Share * shares, const V3& f, const V3& m1, const V3& m2)
+          __attribute__((always_inline)) {
+        alignas(64) double lane[9][lanes];
+        const vd* parts[] = {&f.x, &f.y, &f.z, &m1.x, &m1.y, &m1.z, &m2.x, &m2.y, &m2.z};
+        for (int q = 0; q < 9; ++q) store(lane[q], *parts[q]);
         for (int l = 0; l < count; ++l) {
-          PairList::Share* s = &damp_share[2 * (static_cast<uint32_t>(pair[l]) - first_crossing)];
+          PairList::Share* s = &shares[2 * (static_cast<uint32_t>(pair[l]) - first_crossing)];
           s[0].force = Vec3(-lane[0][l], -lane[1][l], -lane[2][l]);
           s[0].torque = Vec3(lane[3][l], lane[4][l], lane[5][l]);
           s[1].force = Vec3(lane[0][l], lane[1][l], lane[2][l]);
           s[1].torque = Vec3(lane[6][l], lane[7][l], lane[8][l]);
         }
-      }
+      };
+      put_shares(pl.share.data(), force, moment1, moment2);
+      if constexpr (ledger_dashpots)
+        put_shares(damp_share.data(), damp_force, damp_moment1, damp_moment2);
     }
     const vm new_flags = (out.released & int64_t{pair_released}) |
                          (touch & ((vm{} + int64_t{pair_active}) | (out.slip & int64_t{pair_slip}) |
