@@ -10,10 +10,11 @@
 
 #include <nlohmann/json.hpp>
 
-#include "grain_contacts.hpp"
 #include "dem/pipeline/atomic_file.hpp"
+#include "dem/pipeline/carried_state.hpp"
 #include "dem/pipeline/checkpoint.hpp"
 #include "fabric.hpp"
+#include "grain_contacts.hpp"
 
 namespace {
 
@@ -130,10 +131,10 @@ int main(int argc, char** argv) {
       out["kind"] = checkpoint.extras.kind;
       out["state_hash"] = checkpoint.state_hash;
       out["step"] = checkpoint.system.step;
-      const nlohmann::json& controller = checkpoint.extras.controller;
-      out["residual_strain"] = controller.is_object() && controller.contains("residual_strain")
-                                   ? ordered_json(controller["residual_strain"])
-                                   : ordered_json(nullptr);
+      const dem::pipeline::CarriedState carried =
+          dem::pipeline::carried_state_from(checkpoint.extras.controller, path);
+      out["residual_strain"] =
+          carried.residual_strain ? ordered_json(*carried.residual_strain) : ordered_json(nullptr);
       out["plane"] = plane->name();
       out["bins"] = bins;
       out["weight"] = weighting;

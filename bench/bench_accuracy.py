@@ -190,22 +190,26 @@ class Bench:
         self.bin = args.bin
         self.out = os.path.abspath(args.out)
         with open(args.exp, encoding="utf-8") as f:
-            self.config = json.load(f)
+            self.raw_config = json.load(f)
+        # Every default as the stages apply it: the schema's own, never restated here.
+        resolved = subprocess.run([self.tool("dem-config"), "--resolve", args.exp],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        if resolved.returncode != 0:
+            sys.exit(f"bench_accuracy: {args.exp}: {resolved.stderr.strip()}")
+        self.config = json.loads(resolved.stdout)
         self.exp_name = self.config["name"]
-        numerics = self.config.get("numerics", {})
-        mono = self.config.get("monotonic", {})
+        numerics, mono = self.config["numerics"], self.config["monotonic"]
         self.defaults = {
-            "dt_factor": numerics.get("dt_factor", 0.8),
-            "rate": mono.get("strain_rate", 10.0),
-            "density_scaling": numerics.get("density_scaling", 1.0),
-            "skin_fraction": numerics.get("skin_fraction", 0.1),
+            "dt_factor": numerics["dt_factor"],
+            "rate": mono["strain_rate"],
+            "density_scaling": numerics["density_scaling"],
+            "skin_fraction": numerics["skin_fraction"],
         }
-        self.csr = args.csr if args.csr is not None else self.config.get("cyclic", {}).get(
-            "csr", 0.25)
+        self.csr = args.csr if args.csr is not None else self.config["cyclic"]["csr"]
         # Everything outside a setting that changes a result is in the names of the files, so
         # that a resumed study never picks up a run made by another binary (as make re-runs a
         # stage whose binary was rebuilt) or for other test conditions.
-        spec_basis = digest({"exp": self.config, "bin": [file_digest(self.tool(n)) for n in
+        spec_basis = digest({"exp": self.raw_config, "bin": [file_digest(self.tool(n)) for n in
                                                          ("dem-specimen", "dem-consolidate")]})
         self.basis = digest({"specimen": spec_basis, "strain": args.strain, "csr": self.csr,
                              "max_cycles": args.max_cycles, "sample_strain": args.sample_strain,
@@ -257,9 +261,9 @@ class Bench:
         self.p0 = info["p"]  # Pa
 
     def mean_diameter(self):
-        spec = self.config.get("specimen", {})
-        d = np.array(spec.get("diameters", [1.4e-4, 1.8e-4, 2.3e-4]))
-        w = np.array(spec.get("mass_fractions", [1 / 3, 1 / 3, 1 / 3]))
+        spec = self.config["specimen"]
+        d = np.array(spec["diameters"])
+        w = np.array(spec["mass_fractions"])
         counts = w / d**3  # grains per unit mass in each class
         return float((counts * d).sum() / counts.sum())
 
@@ -271,7 +275,7 @@ class Bench:
     def rate_at_p0(self, s):
         if not s.inertial:
             return s.rate
-        rho = self.config.get("material", {}).get("density", 2656.0) * s.density_scaling
+        rho = self.config["material"]["density"] * s.density_scaling
         return min(s.rate, s.target / (self.mean_diameter() * math.sqrt(rho / self.p0)))
 
     def sample_interval(self, s):

@@ -1,4 +1,12 @@
 # Everything around a stage: configuration, checkpoints, hashing, provenance, logging.
+
+# stages/declarations.json, compiled in: the stages and dem-provenance read the same file as
+# the make rules, and an edit to it re-runs this configuration.
+set(DEM_STAGE_DECLARATIONS ${CMAKE_SOURCE_DIR}/stages/declarations.json)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${DEM_STAGE_DECLARATIONS})
+file(READ ${DEM_STAGE_DECLARATIONS} DEM_STAGE_DECLARATIONS_TEXT)
+file(CONFIGURE OUTPUT ${DEM_GENERATED_DIR}/stage_declarations_text.inc
+     CONTENT "R\"declarations(@DEM_STAGE_DECLARATIONS_TEXT@)declarations\"\n" @ONLY)
 file(GLOB DEM_PIPELINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(dem_pipeline ${DEM_PIPELINE_SOURCES})
 target_include_directories(dem_pipeline PUBLIC include)

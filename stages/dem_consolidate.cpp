@@ -36,7 +36,7 @@ void consolidate(StageRun& run) {
   std::vector<double> record_pressures = servo.record_pressures_pa;
   nlohmann::json recorded = nlohmann::json::object();
 
-  const double reference = run.extras.controller.value("strain_reference_m", shear_displacement(s));
+  const double reference = run.carried.strain_reference_m.value_or(shear_displacement(s));
   LoadingLoop loop(run, numerics, sec, reference);
   // The servo reads the stress every few steps: the boundary cannot respond faster anyway.
   const uint64_t servo_interval = 10;
@@ -123,10 +123,10 @@ void consolidate(StageRun& run) {
   loop.finish();
   const Measurements& m = loop.last();
   run.output_kind = sec == "consolidation" ? "consolidated" : "reconsolidated";
-  run.extras.controller["strain_reference_m"] = shear_displacement(s);
-  run.extras.controller["p0"] = target;
-  run.extras.controller["void_ratio"] = m.void_ratio;
-  run.extras.controller["recorded_pressures"] = recorded;
+  run.carried.strain_reference_m = shear_displacement(s);
+  run.carried.p0_pa = target;
+  run.carried.void_ratio = m.void_ratio;
+  run.carried.recorded_pressures = recorded;
   run.summary = {{"p", m.p},
                  {"void_ratio", m.void_ratio},
                  {"coordination", m.coordination},
@@ -138,18 +138,6 @@ void consolidate(StageRun& run) {
 int main(int argc, char** argv) {
   StageSpec spec;
   spec.executable = "dem-consolidate";
-  spec.stage = "consolidate";
-  spec.description = "isotropic (re)consolidation to a target mean effective stress";
-  spec.accepted_kinds = {"specimen",  "consolidated", "reconsolidated", "cyclic", "sheared",
-                         "monotonic", "run"};
-  spec.add_options = [](CLI::App& app) {
-    auto section = std::make_shared<std::string>("consolidation");
-    app.add_option("--section", *section, "configuration section to use")
-        ->check(CLI::IsMember({"consolidation", "reconsolidation"}));
-    return std::function<nlohmann::json()>([section] {
-      return nlohmann::json{{"section", *section}};
-    });
-  };
   spec.protocol = consolidate;
   return stage_main(argc, argv, spec);
 }

@@ -33,10 +33,10 @@ struct CyclicStart {
 };
 
 CyclicStart read_start(const StageRun& run) {
-  const nlohmann::json& ctl = run.extras.controller;
+  const CarriedState& carried = run.carried;
   return {cyclic_settings(run.config), loop_settings(run.config),
-          ctl.value("p0", stress_state(run.system).p),
-          ctl.value("strain_reference_m", shear_displacement(run.system))};
+          carried.p0_pa.value_or(stress_state(run.system).p),
+          carried.strain_reference_m.value_or(shear_displacement(run.system))};
 }
 
 void report_progress(LoadingLoop& loop, double fraction, int64_t completed, int64_t cycles,
@@ -54,7 +54,7 @@ void finish_cyclic(StageRun& run, LoadingLoop& loop, const ShearRateControl& rat
   loop.finish();
   const double residual = loop.strain();
   run.output_kind = "cyclic";
-  run.extras.controller["residual_strain"] = residual;
+  run.carried.residual_strain = residual;
   summary["residual_strain"] = residual;
   summary["rate_mode"] = rate.inertial ? "inertial" : "fixed";
   summary["p_end"] = loop.last().p;
@@ -300,10 +300,6 @@ void cyclic(StageRun& run) {
 int main(int argc, char** argv) {
   StageSpec spec;
   spec.executable = "dem-cyclic";
-  spec.stage = "cyclic";
-  spec.description =
-      "constant-volume cyclic simple shear, stress- or strain-controlled, for N cycles";
-  spec.accepted_kinds = {"consolidated", "reconsolidated"};
   spec.protocol = cyclic;
   return stage_main(argc, argv, spec);
 }

@@ -12,9 +12,9 @@ void free_run(StageRun& run) {
   System& s = run.system;
   apply_numerics(run);
   const LoopSettings numerics = loop_settings(run.config);
-  const nlohmann::json ctl = run.extras.controller;
   const uint64_t steps = run.arguments["steps"].get<uint64_t>();
-  LoadingLoop loop(run, numerics, "run", ctl.value("strain_reference_m", shear_displacement(s)));
+  LoadingLoop loop(run, numerics, "run",
+                   run.carried.strain_reference_m.value_or(shear_displacement(s)));
   set_rates(s, BoundaryRates{}, true);
   for (uint64_t n = 0; n < steps; ++n) {
     loop.compute_forces();
@@ -32,13 +32,6 @@ void free_run(StageRun& run) {
 int main(int argc, char** argv) {
   StageSpec spec;
   spec.executable = "dem-run";
-  spec.stage = "run";
-  spec.description = "free dynamics for --steps N with the boundaries at rest";
-  spec.add_options = [](CLI::App& app) {
-    auto steps = std::make_shared<uint64_t>(0);
-    app.add_option("--steps", *steps, "number of time steps")->required();
-    return std::function<nlohmann::json()>([steps] { return nlohmann::json{{"steps", *steps}}; });
-  };
   spec.protocol = free_run;
   return stage_main(argc, argv, spec);
 }

@@ -20,7 +20,6 @@ void shear(StageRun& run) {
   const LoopSettings numerics = loop_settings(run.config);
   const MonotonicSettings monotonic_section = monotonic_settings(run.config);
   const CyclicSettings cyclic_section = cyclic_settings(run.config);
-  const nlohmann::json ctl = run.extras.controller;
   const bool monotonic = run.arguments.contains("monotonic");
   double reference, target;
   std::string series_name;
@@ -33,7 +32,7 @@ void shear(StageRun& run) {
     target = (sign == "+" ? 1.0 : -1.0) * monotonic_section.max_strain;
     series_name = std::string("monotonic_") + (sign == "+" ? "pos" : "neg");
   } else {
-    reference = ctl.value("strain_reference_m", shear_displacement(s));
+    reference = run.carried.strain_reference_m.value_or(shear_displacement(s));
     if (run.arguments.contains("travel")) {
       // Away from the side the state is on: a liquefied state sheared on until it recovers.
       const double now = shear_strain(s, reference);
@@ -72,8 +71,11 @@ void shear(StageRun& run) {
   }
   loop.finish();
   run.output_kind = monotonic ? "monotonic" : "sheared";
-  run.extras.controller["residual_strain"] =
-      monotonic ? ctl.value("residual_strain", 0.0) : loop.strain();
+  // A monotonic shear keeps the residual strain of the state it started from.
+  if (!monotonic)
+    run.carried.residual_strain = loop.strain();
+  else if (!run.carried.residual_strain)
+    run.carried.residual_strain = 0.0;
   run.summary = {{"strain_start", start},
                  {"strain_end", loop.strain()},
                  {"p_end", loop.last().p},
@@ -86,52 +88,6 @@ void shear(StageRun& run) {
 int main(int argc, char** argv) {
   StageSpec spec;
   spec.executable = "dem-shear";
-  spec.stage = "shear";
-  spec.description = "constant-volume shear to a target strain or monotonic to +-max_strain";
-  spec.accepted_kinds = {"consolidated", "reconsolidated", "cyclic", "sheared"};
-  spec.add_options = [](CLI::App& app) {
-    auto to_strain = std::make_shared<double>(0.0);
-    auto travel = std::make_shared<double>(0.0);
-    auto monotonic = std::make_shared<std::string>();
-    auto* t =
-        app.add_option("--to-strain", *to_strain, "target gamma_zx as a fraction (-0.03 is -3 %)");
-    auto* v = app.add_option("--travel", *travel,
-                             "strain to shear over towards the other side of zero, as a fraction "
-                             "(from gamma to gamma + G when gamma <= 0, else to gamma - G)");
-    auto* m = app.add_option("--monotonic", *monotonic, "monotonic shear direction: + or -")
-                  ->check(CLI::IsMember({"+", "-"}));
-    t->excludes(m)->excludes(v);
-    v->excludes(m)->excludes(t);
-    m->excludes(t)->excludes(v);
-    return std::function<nlohmann::json()>([to_strain, travel, monotonic, t, v] {
-      if (t->count() > 0) return nlohmann::json{{"to_strain", *to_strain}};
-      if (v->count() > 0) return nlohmann::json{{"travel", *travel}};
-      if (!monotonic->empty()) return nlohmann::json{{"monotonic", *monotonic}};
-      return nlohmann::json::object();
-    });
-  };
-  spec.validate = [](const StageRun& run) {
-    if (run.arguments.empty())
-      throw std::invalid_argument("give --to-strain G, --travel G or --monotonic +|-");
-    const std::string& kind = run.input->extras.kind;
-    const bool monotonic = run.arguments.contains("monotonic");
-    if (monotonic && kind != "consolidated" && kind != "reconsolidated")
-      throw std::invalid_argument(
-          "--monotonic needs a consolidated or reconsolidated state, got '" + kind + "'");
-    const std::string option = run.arguments.contains("travel") ? "--travel" : "--to-strain";
-    if (!monotonic && kind != "cyclic" && kind != "sheared")
-      throw std::invalid_argument(option + " continues a cyclic or sheared state, got '" + kind +
-                                  "'");
-    if (run.arguments.contains("to_strain") &&
-        !std::isfinite(run.arguments["to_strain"].get<double>()))
-      throw std::invalid_argument("--to-strain must be a finite fraction");
-    if (run.arguments.contains("travel")) {
-      const double travel = run.arguments["travel"].get<double>();
-      if (!(travel > 0.0 && travel <= 1.0))
-        throw std::invalid_argument("--travel must be a strain in (0, 1], got " +
-                                    std::to_string(travel));
-    }
-  };
   spec.protocol = shear;
   return stage_main(argc, argv, spec);
 }

@@ -175,23 +175,25 @@ void hold_generation_pressure(StageRun& run, LoadingLoop& loop, const ServoSetti
 
 void generate(StageRun& run) {
   const nlohmann::json& c = run.config;
-  const size_t n = static_cast<size_t>(integer_at(c, "specimen.n_grains"));
-  const std::vector<double> d = numbers_at(c, "specimen.diameters");
-  const std::vector<double> f = numbers_at(c, "specimen.mass_fractions");
-  const double e_target = number_at(c, "specimen.void_ratio");
-  const double aspect = number_at(c, "specimen.aspect");
-  const bool walls = flag_at(c, "specimen.walls");
-  const double pebble_d = number_at(c, "specimen.wall_pebble_diameter");
-  const double p_cap = number_at(c, "specimen.generation_pressure");
-  const bool to_pressure = string_at(c, "specimen.generation_target") == "pressure";
-  const double e_friction_onset = number_at(c, "specimen.friction_onset_void_ratio");
-  const double frictionless_rate_factor = number_at(c, "specimen.frictionless_rate_factor");
-  const uint64_t relax_steps = static_cast<uint64_t>(integer_at(c, "specimen.relax_steps"));
+  const SpecimenSettings spec = specimen_settings(c);
+  const StageNumerics numerics_section = numerics_settings(c);
+  const size_t n = spec.n_grains;
+  const std::vector<double>& d = spec.diameters_m;
+  const std::vector<double>& f = spec.mass_fractions;
+  const double e_target = spec.void_ratio;
+  const double aspect = spec.aspect;
+  const bool walls = spec.walls;
+  const double pebble_d = spec.wall_pebble_diameter_m;
+  const double p_cap = spec.generation_pressure_pa;
+  const bool to_pressure = spec.to_pressure;
+  const double e_friction_onset = spec.friction_onset_void_ratio;
+  const double frictionless_rate_factor = spec.frictionless_rate_factor;
+  const uint64_t relax_steps = spec.relax_steps;
   // The generation's pressure hold uses the consolidation's servo.
   const ServoSettings hold = servo_settings(c, "consolidation");
   if (to_pressure) require_reachable_equilibrium(c, "consolidation", "specimen.generation_mu");
   const LoopSettings numerics = loop_settings(c);
-  SplitMix64 rng{static_cast<uint64_t>(integer_at(c, "numerics.seed"))};
+  SplitMix64 rng{numerics_section.seed};
 
   const std::vector<size_t> counts = class_counts(n, d, f);
   double solid = 0;
@@ -204,8 +206,8 @@ void generate(StageRun& run) {
 
   System& s = run.system;
   s.material = material_from(c);
-  s.material.mu = number_at(c, "specimen.generation_mu");
-  s.material.mu_r = number_at(c, "specimen.generation_mu_r");
+  s.material.mu = spec.generation_mu;
+  s.material.mu_r = spec.generation_mu_r;
   s.cell.periodic = {true, true, !walls};
   const double rp = 0.5 * pebble_d;
   s.cell.lengths = Vec3(width, width, walls ? height + 2 * rp : height);
@@ -244,10 +246,7 @@ void generate(StageRun& run) {
     add_wall(s, next_id, width, height + 2 * rp, rp, per_side);
   }
   // Time step and skin from the configuration, with the generation friction.
-  s.numerics.mass_scale = number_at(c, "numerics.density_scaling");
-  s.numerics.skin = number_at(c, "numerics.skin_fraction") * mean_grain_diameter(s.particles);
-  s.numerics.dt = number_at(c, "numerics.dt_factor") * critical_time_step(s);
-  s.numerics.sliding_dashpot_fraction = number_at(c, "numerics.dt_factor");
+  set_new_state_numerics(s, numerics_section);
   s.initialize();
   // The time step above is the frictional network's; a frictionless gas is stable at it too.
   const Material generation_material = s.material;
@@ -330,7 +329,7 @@ void generate(StageRun& run) {
   loop.finish();
   const Measurements& m = loop.last();
   run.output_kind = "specimen";
-  run.extras.controller["strain_reference_m"] = shear_displacement(s);
+  run.carried.strain_reference_m = shear_displacement(s);
   run.summary = {{"grains", n},
                  {"class_counts", counts},
                  {"generation_target", to_pressure ? "pressure" : "void_ratio"},
@@ -348,11 +347,7 @@ void import_csv(StageRun& run) {
   const std::string path = run.arguments["from_csv"];
   run.system = read_packing_csv(path, material_from(run.config));
   System& s = run.system;
-  s.numerics.mass_scale = number_at(run.config, "numerics.density_scaling");
-  s.numerics.skin =
-      number_at(run.config, "numerics.skin_fraction") * mean_grain_diameter(s.particles);
-  s.numerics.dt = number_at(run.config, "numerics.dt_factor") * critical_time_step(s);
-  s.numerics.sliding_dashpot_fraction = number_at(run.config, "numerics.dt_factor");
+  set_new_state_numerics(s, numerics_settings(run.config));
   s.initialize();
   LoadingLoop loop(run, loop_settings(run.config), "import", 0.0);
   loop.compute_forces();
@@ -365,7 +360,7 @@ void import_csv(StageRun& run) {
   run.system.numerics = numerics;
   run.system.initialize();
   run.output_kind = "specimen";
-  run.extras.controller["strain_reference_m"] = 0.0;
+  run.carried.strain_reference_m = 0.0;
   run.summary = {{"grains", run.system.particles.size()},
                  {"void_ratio", loop.last().void_ratio},
                  {"p", loop.last().p},
@@ -377,16 +372,6 @@ void import_csv(StageRun& run) {
 int main(int argc, char** argv) {
   StageSpec spec;
   spec.executable = "dem-specimen";
-  spec.stage = "specimen";
-  spec.description = "generate a specimen at the target void ratio, or import a packing";
-  spec.needs_input = false;
-  spec.add_options = [](CLI::App& app) {
-    auto csv = std::make_shared<std::string>();
-    app.add_option("--from-csv", *csv, "import a packing (shared/bench format), fully periodic");
-    return std::function<nlohmann::json()>([csv] {
-      return csv->empty() ? nlohmann::json::object() : nlohmann::json{{"from_csv", *csv}};
-    });
-  };
   spec.protocol = [](StageRun& run) {
     if (run.arguments.contains("from_csv"))
       import_csv(run);

@@ -26,7 +26,7 @@ void validate(const Material& m) {
   require(std::isfinite(m.beta_s) && m.beta_s >= 0 && m.beta_s < 1, "beta_s", m.beta_s,
           "must be in [0, 1)");
   const int mode = static_cast<int>(m.dashpot_mode);
-  require(mode >= 0 && mode <= 3, "dashpot_mode", mode, "must be 0, 1, 2 or 3");
+  require(is_dashpot_mode(mode), "dashpot_mode", mode, "must be 0, 1, 2 or 3");
 }
 
 }  // namespace dem

@@ -18,15 +18,10 @@ import os
 import shlex
 import sys
 
-# Which sections of the experiment each stage reads.
-GROUPS = {
-    "specimen": ["material", "numerics", "specimen"],
-    "consolidation": ["material", "numerics", "consolidation"],
-    "cyclic": ["material", "numerics", "cyclic"],
-    "branches": ["material", "numerics", "cyclic", "branches"],
-    "reconsolidation": ["material", "numerics", "reconsolidation"],
-    "monotonic": ["material", "numerics", "monotonic"],
-}
+import stage_declarations
+
+# Which sections of the experiment each stage reads, from the stages' declarations.
+GROUPS = stage_declarations.stamp_groups()
 
 
 def write_if_changed(path, text):

@@ -73,6 +73,7 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from experiment_stamps import GROUPS, write_if_changed  # noqa: E402
 import rate_kinds  # noqa: E402
+import stage_declarations  # noqa: E402
 
 # The chain of stages a sweep can run: checkpoint name, stamp group, executable and arguments.
 STAGES = {
@@ -278,16 +279,9 @@ def write_makefile(sweep, runs, bin_dir, experiments):
 # Side studies: points that each run one stage from a checkpoint of an experiment's run folder
 # (or from another point), into one folder, with per-point overrides and stage arguments.
 
-# A side study's stage kinds: executable, stamp group, arguments (from the stage object).
-STAGE_KINDS = {
-    "cyclic": ("dem-cyclic", "cyclic"),
-    "monotonic": ("dem-shear", "monotonic"),
-    "travel": ("dem-shear", "branches"),
-    "to-strain": ("dem-shear", "branches"),
-    "consolidation": ("dem-consolidate", "consolidation"),
-    "reconsolidation": ("dem-consolidate", "reconsolidation"),
-    "experiment": (None, None),
-}
+# A side study's stage kinds: executable, stamp group (the stages' declarations), arguments
+# (from the stage object); "experiment" runs a whole DAG.
+STAGE_KINDS = {**stage_declarations.study_kinds(), "experiment": (None, None)}
 STUDY_KEYS = {"description", "experiment", "from", "needs", "folder", "variables", "stage",
               "set", "points", "targets_order"}
 POINT_KEYS = {"name", "each", "set", "scale", "from", "stage", "expand"}

@@ -423,7 +423,7 @@ void read_numerics_and_material(const File& f, System& system) {
   mat.beta_n = f.double_attribute("/material", "beta_n");
   mat.beta_s = f.double_attribute("/material", "beta_s");
   const int64_t mode = f.int64_attribute("/material", "dashpot_mode");
-  if (mode < 0 || mode > 3)
+  if (!is_dashpot_mode(mode))
     raise(f, "attribute dashpot_mode of /material",
           "is " + std::to_string(mode) + ", expected 0, 1, 2 or 3");
   mat.dashpot_mode = static_cast<DashpotMode>(mode);

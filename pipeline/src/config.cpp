@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "dem/pipeline/number_text.hpp"
+#include "dem/time_step.hpp"
 
 namespace dem::pipeline {
 
@@ -564,7 +565,7 @@ Schema build_experiment_schema() {
         "(dimensionless)")
       .greater_than(0)
       .at_most(2)
-      .default_to(0.8);
+      .default_to(dem::default_dt_factor);
   s.add("numerics.force_dt", ValueType::boolean,
         "allow dt_factor above 1 (beyond the stability estimate; for tests of the estimate)")
       .default_to(false);
@@ -1287,7 +1288,7 @@ dem::Material material_from(const json& resolved) {
   m.beta_n = number_at(resolved, "material.beta_n");
   m.beta_s = number_at(resolved, "material.beta_s");
   const std::int64_t mode = integer_at(resolved, "material.dashpot_mode");
-  if (mode < 0 || mode > 3)
+  if (!dem::is_dashpot_mode(mode))
     throw ConfigError("key 'material.dashpot_mode' = " + std::to_string(mode) +
                       " is out of range: must be in [0, 3]");
   m.dashpot_mode = static_cast<dem::DashpotMode>(mode);

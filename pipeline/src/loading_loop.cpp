@@ -39,7 +39,7 @@ double LoadingLoop::quasi_static_rate(double p) const {
 void LoadingLoop::check_quasi_static(double rate, const std::string& rate_key) const {
   // Judged at the consolidation stress p'0: a liquefied state (p' -> 0) cannot be sheared
   // quasi-statically at any finite rate, and its inertial number is recorded in the series.
-  double p = run_.extras.controller.value("p0", 0.0);
+  double p = run_.carried.p0_pa.value_or(0.0);
   if (!(p > 0.0)) {
     dem::System probe = run_.system;  // forces on a copy: they advance the contact springs
     probe.compute_forces();

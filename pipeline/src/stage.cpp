@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -18,6 +19,8 @@
 #include "dem/pipeline/build_info.hpp"
 #include "dem/pipeline/clock.hpp"
 #include "dem/pipeline/config.hpp"
+#include "dem/pipeline/stage_arguments.hpp"
+#include "dem/pipeline/stage_declaration.hpp"
 #include "dem/pipeline/stage_settings.hpp"
 #include "dem/pipeline/state_hash.hpp"
 #include "dem/pipeline/termination.hpp"
@@ -32,7 +35,7 @@ namespace dem::pipeline {
 namespace fs = std::filesystem;
 
 int configured_threads(const nlohmann::json& config) {
-  const int64_t t = integer_at(config, "numerics.threads");
+  const int64_t t = numerics_settings(config).threads;
 #ifdef _OPENMP
   return t > 0 ? static_cast<int>(t) : omp_get_num_procs();
 #else
@@ -41,13 +44,37 @@ int configured_threads(const nlohmann::json& config) {
 #endif
 }
 
+namespace {
+
+// dt = dt_factor x critical_time_step, refused above the estimate unless force_dt says so.
+double checked_time_step(const StageNumerics& n, double critical) {
+  if (n.dt_factor > 1.0 && !n.force_dt) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "numerics.dt_factor = %g gives dt = %.4g s above the critical estimate %.4g s "
+                  "(set numerics.force_dt to run anyway)",
+                  n.dt_factor, n.dt_factor * critical, critical);
+    throw std::invalid_argument(buf);
+  }
+  return n.dt_factor * critical;
+}
+
+}  // namespace
+
+void set_new_state_numerics(dem::System& s, const StageNumerics& n) {
+  s.numerics.mass_scale = n.density_scaling;
+  s.numerics.skin = n.skin_fraction * dem::mean_grain_diameter(s.particles);
+  s.numerics.dt = checked_time_step(n, dem::critical_time_step(s));
+  s.numerics.sliding_dashpot_fraction = n.dt_factor;
+}
+
 void apply_numerics(StageRun& run) {
   dem::System& s = run.system;
   const nlohmann::json& config = run.config;
+  const StageNumerics n = numerics_settings(config);
   s.material = material_from(config);
-  s.set_mass_scale(number_at(config, "numerics.density_scaling"));
-  const double skin =
-      number_at(config, "numerics.skin_fraction") * dem::mean_grain_diameter(s.particles);
+  s.set_mass_scale(n.density_scaling);
+  const double skin = n.skin_fraction * dem::mean_grain_diameter(s.particles);
   // The restored list holds the pairs within the input's skin, and the rebuild criterion
   // trusts the list to hold those within this one: with a larger skin and the input's list,
   // pairs between the two skins could come into contact unlisted. A smaller skin needs no new
@@ -56,22 +83,12 @@ void apply_numerics(StageRun& run) {
   const bool larger_skin = run.input && skin > s.numerics.skin * (1.0 + 1e-12);
   s.numerics.skin = skin;
   if (larger_skin) s.rebuild();
-  const double critical = dem::critical_time_step(s);
-  const double factor = number_at(config, "numerics.dt_factor");
-  if (factor > 1.0 && !flag_at(config, "numerics.force_dt")) {
-    char buf[256];
-    std::snprintf(buf, sizeof buf,
-                  "numerics.dt_factor = %g gives dt = %.4g s above the critical estimate %.4g s "
-                  "(set numerics.force_dt to run anyway)",
-                  factor, factor * critical, critical);
-    throw std::invalid_argument(buf);
-  }
-  const nlohmann::json basis = {{"dt_factor", factor}, {"density_scaling", s.numerics.mass_scale}};
-  const bool same_basis = run.input && s.numerics.dt > 0 &&
-                          run.input->extras.controller.value("dt_basis", nlohmann::json()) == basis;
-  if (!same_basis) s.numerics.dt = factor * critical;
-  s.numerics.sliding_dashpot_fraction = factor;
-  run.extras.controller["dt_basis"] = basis;
+  const double dt = checked_time_step(n, dem::critical_time_step(s));
+  const StepBasis basis{n.dt_factor, s.numerics.mass_scale};
+  const bool same_basis = run.input && s.numerics.dt > 0 && run.carried.dt_basis == basis;
+  if (!same_basis) s.numerics.dt = dt;
+  s.numerics.sliding_dashpot_fraction = n.dt_factor;
+  run.carried.dt_basis = basis;
 }
 
 dem::GuardLimits guard_limits(const nlohmann::json& config) {
@@ -132,7 +149,7 @@ std::string one_line(std::string s) {
 // The state at a guard trip, for a post-mortem in dem-inspect or ParaView: written beside the
 // output under a name no stage reads, with the failed event as the last of its lineage. A
 // failure here is reported and does not hide the trip itself.
-void write_diagnostic(const StageSpec& spec, StageRun& run, const std::string& in_path,
+void write_diagnostic(const StageDeclaration& d, StageRun& run, const std::string& in_path,
                       const std::string& out_path, nlohmann::json& event) {
   const std::string path = diagnostic_path(out_path);
   try {
@@ -140,19 +157,20 @@ void write_diagnostic(const StageSpec& spec, StageRun& run, const std::string& i
         fs::equivalent(path, in_path))
       throw std::invalid_argument(path + " is the input checkpoint");
     CheckpointExtras extras = run.extras;
+    extras.controller = carried_state_json(run.carried);
     extras.kind = "diagnostic";
     extras.model = model_identity(run.system.material);
     nlohmann::json logged = event;
     logged["diagnostic"] = path;
     extras.events.push_back(logged);
     write_checkpoint(path, run.system, extras);
-    write_xdmf_sidecar_or_warn(path, run.system, spec.executable);
+    write_xdmf_sidecar_or_warn(path, run.system, d.executable);
     event["diagnostic"] = path;
-    std::fprintf(stderr, "[%s] wrote the state at the failure to %s\n", spec.stage.c_str(),
+    std::fprintf(stderr, "[%s] wrote the state at the failure to %s\n", d.stage.c_str(),
                  path.c_str());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: error: could not write the diagnostic state: %s\n",
-                 spec.executable.c_str(), one_line(e.what()).c_str());
+                 d.executable.c_str(), one_line(e.what()).c_str());
     event["diagnostic_error"] = one_line(e.what());
   }
 }
@@ -161,8 +179,9 @@ void start_core_sharing(StageRun& run, int threads) {
   if (std::getenv("SLURM_JOB_ID")) return;  // the job's CPUs are the stage's share
   const fs::path registry = default_core_registry();
   try {
-    if (flag_at(run.config, "numerics.share_cores")) {
-      const int cap = static_cast<int>(integer_at(run.config, "numerics.threads"));
+    const StageNumerics n = numerics_settings(run.config);
+    if (n.share_cores) {
+      const int cap = static_cast<int>(n.threads);
 #ifdef _OPENMP
       const int cores = omp_get_num_procs();
 #else
@@ -190,18 +209,25 @@ void record_core_sharing(const StageRun& run, nlohmann::json& event) {
 }  // namespace
 
 int stage_main(int argc, char** argv, const StageSpec& spec) {
-  CLI::App app{spec.executable + ": " + spec.description};
+  const StageDeclaration* declared = nullptr;
+  try {
+    declared = &stage_declaration(spec.executable);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: error: %s\n", spec.executable.c_str(), one_line(e.what()).c_str());
+    return 1;
+  }
+  const StageDeclaration& d = *declared;
+  CLI::App app{d.executable + ": " + d.description};
   std::string config_path, in_path, out_path, events_path;
   std::vector<std::string> overrides;
   app.add_option("--config", config_path, "experiment configuration (JSON)")->required();
-  if (spec.needs_input) app.add_option("--in", in_path, "input checkpoint (HDF5)")->required();
+  if (d.needs_input) app.add_option("--in", in_path, "input checkpoint (HDF5)")->required();
   app.add_option("--out", out_path, "output checkpoint (HDF5), written atomically")->required();
   app.add_option("--set", overrides,
                  "override a configuration value: dotted.key=JSON (repeatable)");
   app.add_option("--events", events_path,
                  "append-only provenance log (default: events.jsonl beside --out)");
-  std::function<nlohmann::json()> stage_arguments = [] { return nlohmann::json::object(); };
-  if (spec.add_options) stage_arguments = spec.add_options(app);
+  const DeclaredOptions stage_arguments(app, d);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -211,19 +237,19 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
   catch_termination_signals();
 
   const auto wall_start = std::chrono::steady_clock::now();
-  nlohmann::json event = {{"stage", spec.stage},
-                          {"executable", spec.executable},
+  nlohmann::json event = {{"stage", d.stage},
+                          {"executable", d.executable},
                           {"engine_version", engine_version()},
                           {"compiler", compiler()},
                           {"build_flags", build_flags()},
                           {"host", hostname()},
                           {"start_utc", utc_now()},
-                          {"arguments", stage_arguments()},
+                          {"arguments", stage_arguments.recorded()},
                           {"input", in_path},
                           {"output", out_path}};
   record_slurm_job(event);
   StageRun run;
-  run.stage = spec.stage;
+  run.stage = d.stage;
   run.arguments = event["arguments"];
   try {
     if (!in_path.empty() && fs::exists(out_path) && fs::exists(in_path) &&
@@ -249,7 +275,7 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
     start_core_sharing(run, threads);
     if (run.core_share) threads = run.core_share->threads();
     event["threads"] = threads;
-    if (spec.needs_input) {
+    if (d.needs_input) {
       run.input = read_checkpoint(in_path);
       const std::string& kind = run.input->extras.kind;
       // Whatever a stage accepts, the state of a failed run is no result to continue from.
@@ -257,23 +283,33 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
         throw std::invalid_argument(in_path +
                                     " is the diagnostic state of a failed stage (see its last "
                                     "provenance event), not a result: inspect it with dem-inspect");
-      bool ok = spec.accepted_kinds.empty();
-      for (const auto& k : spec.accepted_kinds) ok = ok || k == kind;
+      bool ok = d.input_kinds.empty();
+      for (const auto& k : d.input_kinds) ok = ok || k == kind;
       if (!ok) {
         std::string list;
-        for (const auto& k : spec.accepted_kinds) list += (list.empty() ? "" : ", ") + k;
-        throw std::invalid_argument(in_path + " holds a '" + kind + "' state; " + spec.executable +
+        for (const auto& k : d.input_kinds) list += (list.empty() ? "" : ", ") + k;
+        throw std::invalid_argument(in_path + " holds a '" + kind + "' state; " + d.executable +
                                     " needs one of: " + list);
       }
       event["input_state_hash"] = run.input->state_hash;
       run.system = run.input->system;
       run.extras = run.input->extras;
     }
-    if (!run.extras.controller.is_object()) run.extras.controller = nlohmann::json::object();
+    run.carried =
+        carried_state_from(run.extras.controller, in_path.empty() ? "the new state" : in_path);
     run.extras.experiment = string_at(run.config, "name");
+    check_declared_arguments(d, run.arguments, run.input ? run.input->extras.kind : "");
     if (spec.validate) spec.validate(run);
     spec.protocol(run);
+    const auto declares = [&](const std::string& kind) {
+      return std::find(d.output_kinds.begin(), d.output_kinds.end(), kind) != d.output_kinds.end();
+    };
+    if (!declares(run.output_kind) &&
+        !(declares("input") && run.input && run.output_kind == run.input->extras.kind))
+      throw std::logic_error(d.executable + " wrote a '" + run.output_kind +
+                             "' state, which stages/declarations.json does not declare");
     run.extras.kind = run.output_kind;
+    run.extras.controller = carried_state_json(run.carried);
     run.extras.model = model_identity(run.system.material);
     const std::string output_hash = state_hash(run.system);
     event["output_state_hash"] = output_hash;
@@ -285,8 +321,7 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
       event["summary"]["step_cuts"] = run.system.numerics.step_cuts;
       event["summary"]["dt_end_s"] = run.system.numerics.dt;
       std::fprintf(stderr, "[%s] the sliding dashpots' limit cut the step %llu times, to %.4g s\n",
-                   spec.stage.c_str(),
-                   static_cast<unsigned long long>(run.system.numerics.step_cuts),
+                   d.stage.c_str(), static_cast<unsigned long long>(run.system.numerics.step_cuts),
                    run.system.numerics.dt);
     }
     event["end_utc"] = utc_now();
@@ -296,15 +331,15 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
     event["status"] = "ok";
     run.extras.events.push_back(event);
     write_checkpoint(out_path, run.system, run.extras);
-    write_xdmf_sidecar_or_warn(out_path, run.system, spec.executable);
+    write_xdmf_sidecar_or_warn(out_path, run.system, d.executable);
     append_line(events_path, event.dump());
-    std::fprintf(stderr, "[%s] wrote %s (%s, state %s) in %s s\n", spec.stage.c_str(),
+    std::fprintf(stderr, "[%s] wrote %s (%s, state %s) in %s s\n", d.stage.c_str(),
                  out_path.c_str(), run.output_kind.c_str(), output_hash.substr(0, 12).c_str(),
                  std::to_string(event["wall_s"].get<double>()).c_str());
     return 0;
   } catch (const std::exception& e) {
     const std::string message = one_line(e.what());
-    std::fprintf(stderr, "%s: error: %s\n", spec.executable.c_str(), message.c_str());
+    std::fprintf(stderr, "%s: error: %s\n", d.executable.c_str(), message.c_str());
     event["status"] = "failed";
     event["error"] = message;
     // 0: refused before its first step (a bad setting), not stopped on the way.
@@ -331,7 +366,7 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
                         {"value", json_number(t.value)},
                         {"limit", json_number(t.limit)},
                         {"detail", t.detail}};
-      write_diagnostic(spec, run, in_path, out_path, event);
+      write_diagnostic(d, run, in_path, out_path, event);
     }
     // Where the output folder itself is missing, that was the error: there is no log to add to.
     std::filesystem::path log_folder = std::filesystem::path(events_path).parent_path();
@@ -342,7 +377,7 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
       append_line(events_path,
                   event.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
     } catch (const std::exception& log_error) {
-      std::fprintf(stderr, "%s: error: could not record the failure: %s\n", spec.executable.c_str(),
+      std::fprintf(stderr, "%s: error: could not record the failure: %s\n", d.executable.c_str(),
                    one_line(log_error.what()).c_str());
     }
     return exit_status;

@@ -27,6 +27,37 @@ LoopSettings loop_settings(const nlohmann::json& config) {
   return s;
 }
 
+StageNumerics numerics_settings(const nlohmann::json& config) {
+  StageNumerics s;
+  s.dt_factor = number_at(config, "numerics.dt_factor");
+  s.force_dt = flag_at(config, "numerics.force_dt");
+  s.density_scaling = number_at(config, "numerics.density_scaling");
+  s.skin_fraction = number_at(config, "numerics.skin_fraction");
+  s.threads = integer_at(config, "numerics.threads");
+  s.share_cores = flag_at(config, "numerics.share_cores");
+  s.seed = count_at(config, "numerics.seed");
+  return s;
+}
+
+SpecimenSettings specimen_settings(const nlohmann::json& config) {
+  SpecimenSettings s;
+  s.n_grains = static_cast<size_t>(integer_at(config, "specimen.n_grains"));
+  s.diameters_m = numbers_at(config, "specimen.diameters");
+  s.mass_fractions = numbers_at(config, "specimen.mass_fractions");
+  s.void_ratio = number_at(config, "specimen.void_ratio");
+  s.aspect = number_at(config, "specimen.aspect");
+  s.walls = flag_at(config, "specimen.walls");
+  s.wall_pebble_diameter_m = number_at(config, "specimen.wall_pebble_diameter");
+  s.generation_pressure_pa = number_at(config, "specimen.generation_pressure");
+  s.to_pressure = string_at(config, "specimen.generation_target") == "pressure";
+  s.generation_mu = number_at(config, "specimen.generation_mu");
+  s.generation_mu_r = number_at(config, "specimen.generation_mu_r");
+  s.friction_onset_void_ratio = number_at(config, "specimen.friction_onset_void_ratio");
+  s.frictionless_rate_factor = number_at(config, "specimen.frictionless_rate_factor");
+  s.relax_steps = count_at(config, "specimen.relax_steps");
+  return s;
+}
+
 ShearRateControl shear_rate_control(const nlohmann::json& config, const std::string& section) {
   ShearRateControl c;
   c.inertial = string_at(config, section + ".rate_mode") == "inertial";
@@ -78,8 +109,7 @@ void require_reachable_equilibrium(const nlohmann::json& config, const std::stri
   const int mode = static_cast<int>(integer_at(config, "material.dashpot_mode"));
   const double mu = number_at(config, friction_key);
   // Without friction every contact slides, and these modes cut the shear dashpot then.
-  const bool cut_while_sliding = static_cast<DashpotMode>(mode) == DashpotMode::slip_cut ||
-                                 static_cast<DashpotMode>(mode) == DashpotMode::no_tension_slip_cut;
+  const bool cut_while_sliding = cuts_shear_dashpot_while_sliding(static_cast<DashpotMode>(mode));
   const bool shear_dashpot_acts = beta_s > 0.0 && (!cut_while_sliding || mu > 0.0);
   if (beta_n > 0.0 || shear_dashpot_acts) return;
   // Sliders dissipate only while they slide; the vibrations of stuck contacts then never

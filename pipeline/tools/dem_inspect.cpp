@@ -9,6 +9,7 @@
 
 #include "dem/boundary_control.hpp"
 #include "dem/measure.hpp"
+#include "dem/pipeline/carried_state.hpp"
 #include "dem/pipeline/checkpoint.hpp"
 
 namespace {
@@ -29,12 +30,10 @@ ordered_json summarize(const dem::pipeline::LoadedCheckpoint& checkpoint) {
   measured.compute_forces();
   const dem::Measurements m = dem::measure(measured);
 
-  const nlohmann::json& controller = checkpoint.extras.controller;
-  const bool has_reference = controller.is_object() && controller.contains("strain_reference_m") &&
-                             controller["strain_reference_m"].is_number();
+  const dem::pipeline::CarriedState carried =
+      dem::pipeline::carried_state_from(checkpoint.extras.controller, "the checkpoint");
   const double strain_zx =
-      has_reference ? dem::shear_strain(measured, controller["strain_reference_m"].get<double>())
-                    : 0.0;
+      carried.strain_reference_m ? dem::shear_strain(measured, *carried.strain_reference_m) : 0.0;
 
   const std::vector<nlohmann::json>& events = checkpoint.extras.events;
   const auto last_event_string = [&](const char* key) -> ordered_json {

@@ -34,6 +34,7 @@
 #include "dem/pipeline/atomic_file.hpp"
 #include "dem/pipeline/build_info.hpp"
 #include "dem/pipeline/checkpoint.hpp"
+#include "dem/pipeline/stage_declaration.hpp"
 
 extern char** environ;
 
@@ -242,33 +243,16 @@ fs::path stage_executable(const json& event, const fs::path& directory, const st
   return path;
 }
 
-// The command-line flags that reproduce an event's recorded "arguments" (stage.cpp records
-// what each stage's add_options reports).
-std::vector<std::string> argument_flags(const json& arguments, const std::string& label) {
-  if (!arguments.is_object())
-    throw std::runtime_error("event " + label + ": arguments are not a JSON object");
-  std::vector<std::string> flags;
-  for (const auto& [key, value] : arguments.items()) {
-    // "--flag=value" keeps a negative strain or a "-" direction from reading as an option.
-    if (key == "section" && value.is_string()) {
-      flags.push_back("--section=" + value.get<std::string>());
-    } else if (key == "monotonic" && value.is_string()) {
-      flags.push_back("--monotonic=" + value.get<std::string>());
-    } else if (key == "from_csv" && value.is_string()) {
-      flags.push_back("--from-csv=" + value.get<std::string>());
-    } else if (key == "to_strain" && value.is_number()) {
-      char text[40];
-      // %.17g reads back as the very same double.
-      std::snprintf(text, sizeof text, "%.17g", value.get<double>());
-      flags.push_back(std::string("--to-strain=") + text);
-    } else if (key == "steps" && value.is_number_unsigned()) {
-      flags.push_back("--steps=" + std::to_string(value.get<uint64_t>()));
-    } else {
-      throw std::runtime_error("event " + label + ": cannot replay argument " + key + " = " +
-                               value.dump());
-    }
+// The command-line flags that reproduce an event's recorded "arguments", as the stage's
+// declaration (stages/declarations.json) spells them.
+std::vector<std::string> argument_flags(const json& event, const json& arguments,
+                                        const std::string& label) {
+  try {
+    return dem::pipeline::replay_words(
+        dem::pipeline::stage_declaration(text_field(event, "executable", "")), arguments);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error("event " + label + ": " + e.what());
   }
-  return flags;
 }
 
 // A folder that verify may write into: new, empty, or an earlier replay.
@@ -314,7 +298,8 @@ Replay replay_event(const json& event, size_t k, const std::string& label, const
   command.push_back("--events");
   command.push_back((dir / "events.jsonl").string());
   const json arguments = event.value("arguments", json::object());
-  for (std::string& flag : argument_flags(arguments, label)) command.push_back(std::move(flag));
+  for (std::string& flag : argument_flags(event, arguments, label))
+    command.push_back(std::move(flag));
   if (arguments.contains("from_csv") && !fs::exists(arguments["from_csv"].get<std::string>()))
     throw std::runtime_error("event " + label + " imports " +
                              arguments["from_csv"].get<std::string>() +

@@ -24,6 +24,7 @@
 #include "dem/pipeline/checkpoint.hpp"
 #include "dem/pipeline/contact_lines.hpp"
 #include "dem/pipeline/hdf5_file.hpp"
+#include "dem/pipeline/stage_declaration.hpp"
 #include "dem/pipeline/xdmf.hpp"
 #include "scenes.hpp"
 
@@ -245,6 +246,91 @@ TEST(ProvenanceTools, VerifyReplaysTheWholeLineage) {
   EXPECT_EQ(read_checkpoint(scratch + "/state_" + last + ".h5").state_hash, original.state_hash);
 }
 
+// Generated from stages/declarations.json: every stage, with each argument it declares (each
+// choice of a choice), runs on a tiny lineage, records the argument, and dem-provenance verify
+// replays the whole lineage to the same state hashes. A stage whose arguments are all optional
+// also runs with none.
+TEST(ProvenanceTools, VerifyReplaysEveryDeclaredArgumentOfEveryStage) {
+  TestDir dir;
+  Lineage lineage(dir);
+  // The states the cases start from, by kind.
+  std::map<std::string, std::string> state_of_kind;
+  state_of_kind["specimen"] = lineage.stage("dem-specimen", "specimen.h5");
+  state_of_kind["consolidated"] = lineage.stage("dem-consolidate", "consolidated.h5");
+  state_of_kind["cyclic"] = lineage.stage("dem-cyclic", "cyclic.h5");
+  // A packing for a file-path argument: 27 grains on a cubic lattice, 0.1 mm apart.
+  {
+    std::ofstream csv(dir.file("packing.csv"));
+    csv << "# Lx Ly Lz = 3e-4 3e-4 3e-4\n";
+    for (int i = 0; i < 27; ++i)
+      csv << (0.5 + i % 3) * 1e-4 << "," << (0.5 + (i / 3) % 3) * 1e-4 << ","
+          << (0.5 + i / 9) * 1e-4 << ",4e-5\n";
+  }
+
+  struct Case {
+    std::string flag_text;  // "" for the stage without arguments
+    json recorded;          // the argument as the event must record it
+    std::vector<std::string> kinds;
+  };
+  size_t verified = 0, arguments_covered = 0, arguments_declared = 0;
+  for (const StageDeclaration& stage : stage_declarations()) {
+    std::vector<Case> cases;
+    bool all_optional = stage.one_of.empty();
+    for (const StageArgument& a : stage.arguments) {
+      ++arguments_declared;
+      all_optional = all_optional && !a.required;
+      const std::vector<std::string>& kinds =
+          a.input_kinds.empty() ? stage.input_kinds : a.input_kinds;
+      if (a.type == ArgumentType::choice) {
+        for (const std::string& choice : a.choices)
+          cases.push_back({a.flag + "=" + choice, {{a.key, choice}}, kinds});
+      } else if (a.type == ArgumentType::text) {
+        ASSERT_EQ(a.unit, "file path") << stage.executable << " " << a.flag
+                                       << ": the test makes only packings for text arguments";
+        const std::string path = dir.file(a.example.get<std::string>());
+        cases.push_back({a.flag + "=" + path, {{a.key, path}}, kinds});
+      } else {
+        cases.push_back({a.flag + "=" + a.example.dump(), {{a.key, a.example}}, kinds});
+      }
+      ++arguments_covered;
+    }
+    if (all_optional) cases.push_back({"", json::object(), stage.input_kinds});
+
+    for (const Case& c : cases) {
+      const std::string name = stage.stage + "_" + std::to_string(verified);
+      std::vector<std::string> command = {test::bin(stage.executable), "--config",
+                                          lineage.config_path(), "--out", dir.file(name + ".h5")};
+      if (!c.flag_text.empty()) command.push_back(c.flag_text);
+      if (stage.needs_input) {
+        std::string input;
+        for (const std::string& kind :
+             c.kinds.empty() ? std::vector<std::string>{"cyclic"} : c.kinds)
+          if (input.empty() && state_of_kind.count(kind)) input = state_of_kind[kind];
+        ASSERT_FALSE(input.empty())
+            << stage.executable << " " << c.flag_text << ": no tiny state of the kinds it needs";
+        command.push_back("--in");
+        command.push_back(input);
+      }
+      const Outcome ran = run_program(command, dir.path());
+      ASSERT_EQ(ran.exit_code, 0) << stage.executable << " " << c.flag_text << ": " << ran.err;
+      const LoadedCheckpoint out = read_checkpoint(dir.file(name + ".h5"));
+      const json& arguments = out.extras.events.back()["arguments"];
+      for (const auto& [key, value] : c.recorded.items())
+        EXPECT_EQ(arguments.value(key, json()), value) << stage.executable << " " << c.flag_text;
+
+      const Outcome verify =
+          run_program({test::bin("dem-provenance"), "verify", dir.file(name + ".h5")}, dir.path());
+      EXPECT_EQ(verify.exit_code, 0) << stage.executable << " " << c.flag_text << ":\n"
+                                     << verify.out << verify.err;
+      EXPECT_EQ(count_of(verify.out, "✗"), 0u) << verify.out;
+      EXPECT_EQ(count_of(verify.out, "✓"), out.extras.events.size() + 1) << verify.out;
+      ++verified;
+    }
+  }
+  EXPECT_EQ(arguments_covered, arguments_declared);
+  EXPECT_GE(verified, stage_declarations().size());
+}
+
 TEST(ProvenanceTools, VerifyFailsWhenTheRecordedLineageWasAltered) {
   TestDir dir;
   Lineage lineage(dir);
@@ -328,15 +414,35 @@ TEST(ProvenanceTools, VerifyReportsArgumentsItCannotReplayAndStagesThatFail) {
   EXPECT_NE(refused.err.find("warning: events recorded by engine crafted"), std::string::npos)
       << refused.err;
 
-  // dem-specimen has no --steps: the replay fails, and says why in one line.
-  const std::string failing = crafted_checkpoint(dir, "failing.h5", {{"steps", 5}});
+  // dem-specimen declares no --steps: refused before anything runs.
+  const std::string undeclared = crafted_checkpoint(dir, "undeclared.h5", {{"steps", 5}});
+  const Outcome not_run =
+      run_program({test::bin("dem-provenance"), "verify", undeclared}, dir.path());
+  EXPECT_EQ(not_run.exit_code, 1);
+  EXPECT_NE(not_run.err.find("cannot replay argument steps = 5: dem-specimen declares no such "
+                             "argument"),
+            std::string::npos)
+      << not_run.err;
+  // A declared argument of the wrong type is refused the same way.
+  const std::string mistyped = crafted_checkpoint(dir, "mistyped.h5", {{"from_csv", 5}});
+  const Outcome mistyped_run =
+      run_program({test::bin("dem-provenance"), "verify", mistyped}, dir.path());
+  EXPECT_EQ(mistyped_run.exit_code, 1);
+  EXPECT_NE(mistyped_run.err.find("cannot replay argument from_csv = 5: not a file path"),
+            std::string::npos)
+      << mistyped_run.err;
+
+  // A configuration the stage refuses (the crafted one has no material): the replay fails, and
+  // says why in one line.
+  const std::string failing = crafted_checkpoint(dir, "failing.h5", json::object());
   const Outcome failed = run_program({test::bin("dem-provenance"), "verify", failing}, dir.path());
   EXPECT_EQ(failed.exit_code, 1);
-  EXPECT_NE(failed.out.find("✗ 1/1 specimen dem-specimen {\"steps\":5}: replay failed: "
-                            "dem-specimen exit status 2"),
+  EXPECT_NE(failed.out.find("✗ 1/1 specimen dem-specimen {}: replay failed: "
+                            "dem-specimen exit status 1: "),
             std::string::npos)
       << failed.out;
-  EXPECT_NE(failed.out.find("--steps=5"), std::string::npos) << failed.out;
+  EXPECT_NE(failed.out.find("missing required section 'material'"), std::string::npos)
+      << failed.out;
 }
 
 // ---- dem-provenance archive ---------------------------------------------------------------

@@ -339,10 +339,10 @@ Law make_law(const Material& m) {
   Law law{};
   law.normal = {m.kn};
   law.shear = {m.ks, m.mu};
-  const int mode = static_cast<int>(m.dashpot_mode);
   if constexpr (Law::has_dashpots) {
-    law.normal_damping = {2.0 * m.beta_n * std::sqrt(m.kn), mode == 1 || mode == 3};
-    law.shear_damping = {2.0 * m.beta_s * std::sqrt(m.ks), mode == 2 || mode == 3};
+    law.normal_damping = {2.0 * m.beta_n * std::sqrt(m.kn), limits_tension(m.dashpot_mode)};
+    law.shear_damping = {2.0 * m.beta_s * std::sqrt(m.ks),
+                         cuts_shear_dashpot_while_sliding(m.dashpot_mode)};
   }
   if constexpr (Law::has_rolling) law.rolling = {m.ks, m.mu_r};
   return law;

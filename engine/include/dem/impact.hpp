@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "dem/system.hpp"
+#include "dem/time_step.hpp"
 
 namespace dem {
 
@@ -22,7 +23,7 @@ struct Impact {
   double spin = 0.0;            // rad/s, of grain 2 about z (with the tangential speed: rolling)
   // The time step: dt_factor times the scene's critical estimate (critical_time_step), or,
   // when steps_per_contact > 0, the undamped contact time pi sqrt(m_c / k_n) divided by it.
-  double dt_factor = 0.8;
+  double dt_factor = default_dt_factor;
   double steps_per_contact = 0.0;
   // Where within a step the grains touch: this fraction of one step's approach is added to
   // the gap.

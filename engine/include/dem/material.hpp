@@ -7,6 +7,18 @@ namespace dem {
 // How the dashpots are limited (PFC dp_mode): 0 = always on (PFC default);
 // 1 = total normal force may not become tensile; 2 = shear dashpot off while sliding; 3 = both.
 enum class DashpotMode : int { full = 0, no_tension = 1, slip_cut = 2, no_tension_slip_cut = 3 };
+// Whether an integer read from a file names a DashpotMode.
+constexpr bool is_dashpot_mode(long long value) {
+  return value >= 0 && value <= 3;
+}
+// Whether the normal dashpot may not make the total normal force tensile (modes 1 and 3).
+constexpr bool limits_tension(DashpotMode m) {
+  return m == DashpotMode::no_tension || m == DashpotMode::no_tension_slip_cut;
+}
+// Whether the shear dashpot is off while the contact slides (modes 2 and 3).
+constexpr bool cuts_shear_dashpot_while_sliding(DashpotMode m) {
+  return m == DashpotMode::slip_cut || m == DashpotMode::no_tension_slip_cut;
+}
 
 struct Material {
   double density = 2656.0;  // kg/m^3

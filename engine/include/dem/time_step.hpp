@@ -8,6 +8,11 @@ namespace dem {
 
 class System;
 
+// The time step as a fraction of critical_time_step that every stage and tool uses unless told
+// otherwise (numerics.dt_factor): the collisions are within 0.6 % of the law there
+// (docs/reliability.md), with a margin below the estimate's limit of 1.
+inline constexpr double default_dt_factor = 0.8;
+
 // k / (sqrt(1 + beta^2) - beta)^2: the stiffness whose undamped limit equals the damped one.
 double dashpot_effective_stiffness(double k, double beta);
 

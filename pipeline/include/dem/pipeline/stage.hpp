@@ -1,7 +1,8 @@
 #pragma once
 // The common main of every loading stage: command line (the fixed CLI contract of design.md),
 // configuration, input checkpoint, the stage's protocol, the output checkpoint and the
-// provenance event. A stage is a small StageSpec; everything else is done here once.
+// provenance event. A stage is its declaration and a small StageSpec; everything else is done
+// here once.
 #include <CLI/CLI.hpp>
 #include <functional>
 #include <memory>
@@ -12,20 +13,25 @@
 
 #include <nlohmann/json.hpp>
 
+#include "dem/pipeline/carried_state.hpp"
 #include "dem/pipeline/checkpoint.hpp"
 #include "dem/pipeline/core_share.hpp"
+#include "dem/pipeline/stage_settings.hpp"
 #include "dem/stability_guard.hpp"
 
 namespace dem::pipeline {
 
 // What a stage's protocol works on.
 struct StageRun {
-  std::string stage;                                  // e.g. "cyclic"
-  nlohmann::json config;                              // the fully resolved experiment configuration
-  nlohmann::json arguments;                           // stage-specific arguments, as recorded
-  std::optional<LoadedCheckpoint> input;              // absent for stages that create a state
-  dem::System system;                                 // the state to advance (the input's, if any)
-  CheckpointExtras extras;                            // carried forward; the stage adds its series
+  std::string stage;                      // e.g. "cyclic"
+  nlohmann::json config;                  // the fully resolved experiment configuration
+  nlohmann::json arguments;               // stage-specific arguments, as recorded
+  std::optional<LoadedCheckpoint> input;  // absent for stages that create a state
+  dem::System system;                     // the state to advance (the input's, if any)
+  CheckpointExtras extras;                // carried forward; the stage adds its series
+  // What the input left for this stage, and what this stage leaves for the next: written into
+  // extras.controller with the output.
+  CarriedState carried;
   std::string output_kind;                            // set by the protocol
   uint64_t steps_run = 0;                             // set by the protocol
   nlohmann::json summary = nlohmann::json::object();  // stage results for the event
@@ -39,15 +45,12 @@ struct StageRun {
   std::unique_ptr<CoreRegistry> announcement;
 };
 
+// A stage's code. What it is (arguments, input and output kinds, description) is its entry in
+// stages/declarations.json, found by the executable's name.
 struct StageSpec {
-  std::string executable;   // e.g. "dem-cyclic"
-  std::string stage;        // e.g. "cyclic"
-  std::string description;  // one line for --help
-  bool needs_input = true;
-  std::vector<std::string> accepted_kinds;  // kinds of input checkpoint the stage accepts
-  // Adds stage-specific options; returns a function that reports them as JSON afterwards.
-  std::function<std::function<nlohmann::json()>(CLI::App&)> add_options;
-  // Optional check of the stage arguments against the configuration before anything runs.
+  std::string executable;  // e.g. "dem-cyclic"
+  // Optional check of the stage arguments against the configuration before anything runs,
+  // after the checks the declaration states.
   std::function<void(const StageRun&)> validate;
   std::function<void(StageRun&)> protocol;
 };
@@ -77,8 +80,12 @@ int configured_threads(const nlohmann::json& config);
 // skin_fraction x mean diameter, density scaling, and dt = dt_factor x critical estimate. An
 // input whose time step was set with the same dt_factor and density scaling keeps it, so a
 // stage split into two runs steps exactly as one. Refuses a dt_factor above 1 unless
-// numerics.force_dt is set, naming both time steps. Records the basis in the controller.
+// numerics.force_dt is set, naming both time steps. Records the basis in run.carried.
 void apply_numerics(StageRun& run);
+// A state made from nothing (before System::initialize): density scaling, skin and dt from
+// `numerics` as apply_numerics sets them, computed on this state. It records no basis, so the
+// next stage derives its step from the state it is given.
+void set_new_state_numerics(dem::System& s, const StageNumerics& numerics);
 // The stability limits of numerics.max_overlap_fraction and numerics.max_energy_creation.
 dem::GuardLimits guard_limits(const nlohmann::json& config);
 // The contact-law identity recorded in /model.

@@ -22,6 +22,36 @@ struct LoopSettings {
 };
 LoopSettings loop_settings(const nlohmann::json& config);
 
+// The rest of `numerics`: how a stage sets up its scene's step, skin, threads and seed.
+struct StageNumerics {
+  double dt_factor = 0.0;        // dt as a fraction of critical_time_step (dimensionless)
+  bool force_dt = false;         // allow dt_factor above 1
+  double density_scaling = 1.0;  // factor on every mass and inertia (dimensionless)
+  double skin_fraction = 0.0;    // Verlet skin as a fraction of the mean grain diameter
+  int64_t threads = 0;           // OpenMP threads (0: every core)
+  bool share_cores = false;      // follow the stages running beside this one
+  uint64_t seed = 0;             // of the specimen's random placement
+};
+StageNumerics numerics_settings(const nlohmann::json& config);
+
+// The `specimen` section (dem-specimen's generation).
+struct SpecimenSettings {
+  size_t n_grains = 0;
+  std::vector<double> diameters_m;     // the size classes
+  std::vector<double> mass_fractions;  // of each class, summing to 1
+  double void_ratio = 0.0;             // target e of the generation
+  double aspect = 0.0;                 // height / width between the walls' contact planes
+  bool walls = false;                  // rough walls of bonded pebbles at z (else periodic)
+  double wall_pebble_diameter_m = 0.0;
+  double generation_pressure_pa = 0.0;  // the compression's cap (or target)
+  bool to_pressure = false;             // generation_target "pressure" (else the void ratio)
+  double generation_mu = 0.0, generation_mu_r = 0.0;  // friction while the packing forms
+  double friction_onset_void_ratio = 0.0;  // frictionless down to this e (0: from the start)
+  double frictionless_rate_factor = 0.0;   // rate factor of the frictionless phase
+  uint64_t relax_steps = 0;                // steps of free relaxation at the end
+};
+SpecimenSettings specimen_settings(const nlohmann::json& config);
+
 // How a shear stage drives its boundary shear rate: the `rate_mode`, `strain_rate`,
 // `target_inertial_number` and `rate_floor_pressure` keys of its section (monotonic or cyclic).
 struct ShearRateControl {
