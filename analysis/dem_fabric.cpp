@@ -10,9 +10,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "dem/pipeline/atomic_file.hpp"
-#include "dem/pipeline/carried_state.hpp"
-#include "dem/pipeline/checkpoint.hpp"
+#include "dem/pipeline/formats/atomic_file.hpp"
+#include "dem/pipeline/formats/checkpoint.hpp"
+#include "dem/pipeline/runtime/carried_state.hpp"
 #include "fabric.hpp"
 #include "grain_contacts.hpp"
 

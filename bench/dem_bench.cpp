@@ -20,9 +20,9 @@
 
 #include "dem/boundary_control.hpp"
 #include "dem/measure.hpp"
-#include "dem/pipeline/checkpoint.hpp"
-#include "dem/pipeline/packing_csv.hpp"
-#include "dem/pipeline/state_hash.hpp"
+#include "dem/pipeline/formats/checkpoint.hpp"
+#include "dem/pipeline/formats/packing_csv.hpp"
+#include "dem/pipeline/formats/state_hash.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>

@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "dem/measure.hpp"
-#include "dem/pipeline/packing_csv.hpp"
+#include "dem/pipeline/formats/packing_csv.hpp"
 #include "dem/stability_guard.hpp"
 
 namespace {

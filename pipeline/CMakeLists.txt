@@ -7,7 +7,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${DEM_STAGE_DECLA
 file(READ ${DEM_STAGE_DECLARATIONS} DEM_STAGE_DECLARATIONS_TEXT)
 file(CONFIGURE OUTPUT ${DEM_GENERATED_DIR}/stage_declarations_text.inc
      CONTENT "R\"declarations(@DEM_STAGE_DECLARATIONS_TEXT@)declarations\"\n" @ONLY)
-file(GLOB DEM_PIPELINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+file(GLOB_RECURSE DEM_PIPELINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(dem_pipeline ${DEM_PIPELINE_SOURCES})
 target_include_directories(dem_pipeline PUBLIC include)
 add_dependencies(dem_pipeline engine_version_stamp)

@@ -5,8 +5,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include "dem/pipeline/loading_loop.hpp"
-#include "dem/pipeline/stress_servo.hpp"
+#include "dem/pipeline/runtime/loading_loop.hpp"
+#include "dem/pipeline/runtime/stress_servo.hpp"
 
 using namespace dem;
 using namespace dem::pipeline;

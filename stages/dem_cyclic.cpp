@@ -13,8 +13,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include "dem/pipeline/hysteresis_loop.hpp"
-#include "dem/pipeline/loading_loop.hpp"
+#include "dem/pipeline/runtime/hysteresis_loop.hpp"
+#include "dem/pipeline/runtime/loading_loop.hpp"
 
 using namespace dem;
 using namespace dem::pipeline;

@@ -1,7 +1,7 @@
 // dem-run: free dynamics for a number of steps with the boundaries held at rest.
 #include <cstdio>
 
-#include "dem/pipeline/loading_loop.hpp"
+#include "dem/pipeline/runtime/loading_loop.hpp"
 
 using namespace dem;
 using namespace dem::pipeline;

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "dem/pipeline/loading_loop.hpp"
+#include "dem/pipeline/runtime/loading_loop.hpp"
 
 using namespace dem;
 using namespace dem::pipeline;

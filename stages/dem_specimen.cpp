@@ -14,10 +14,10 @@
 #include <numbers>
 #include <stdexcept>
 
-#include "dem/pipeline/config.hpp"
-#include "dem/pipeline/loading_loop.hpp"
-#include "dem/pipeline/packing_csv.hpp"
-#include "dem/pipeline/stress_servo.hpp"
+#include "dem/pipeline/configuration/config.hpp"
+#include "dem/pipeline/formats/packing_csv.hpp"
+#include "dem/pipeline/runtime/loading_loop.hpp"
+#include "dem/pipeline/runtime/stress_servo.hpp"
 
 using namespace dem;
 using namespace dem::pipeline;

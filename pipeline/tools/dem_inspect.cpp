@@ -9,8 +9,8 @@
 
 #include "dem/boundary_control.hpp"
 #include "dem/measure.hpp"
-#include "dem/pipeline/carried_state.hpp"
-#include "dem/pipeline/checkpoint.hpp"
+#include "dem/pipeline/formats/checkpoint.hpp"
+#include "dem/pipeline/runtime/carried_state.hpp"
 
 namespace {
 

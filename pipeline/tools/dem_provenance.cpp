@@ -31,10 +31,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "dem/pipeline/atomic_file.hpp"
-#include "dem/pipeline/build_info.hpp"
-#include "dem/pipeline/checkpoint.hpp"
-#include "dem/pipeline/stage_declaration.hpp"
+#include "dem/pipeline/formats/atomic_file.hpp"
+#include "dem/pipeline/formats/checkpoint.hpp"
+#include "dem/pipeline/runtime/build_info.hpp"
+#include "dem/pipeline/runtime/stage_declaration.hpp"
 
 extern char** environ;
 

@@ -11,9 +11,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "dem/pipeline/atomic_file.hpp"
-#include "dem/pipeline/checkpoint.hpp"
-#include "dem/pipeline/series_csv.hpp"
+#include "dem/pipeline/formats/atomic_file.hpp"
+#include "dem/pipeline/formats/checkpoint.hpp"
+#include "dem/pipeline/formats/series_csv.hpp"
 
 namespace {
 

@@ -11,10 +11,10 @@
 
 #include "../pipeline/scenes.hpp"
 #include "dem/measure.hpp"
-#include "dem/pipeline/checkpoint.hpp"
-#include "dem/pipeline/series_csv.hpp"
-#include "dem/pipeline/series_recorder.hpp"
-#include "dem/pipeline/state_hash.hpp"
+#include "dem/pipeline/formats/checkpoint.hpp"
+#include "dem/pipeline/formats/series_csv.hpp"
+#include "dem/pipeline/formats/state_hash.hpp"
+#include "dem/pipeline/runtime/series_recorder.hpp"
 #include "grain_contacts.hpp"
 #include "tool_runner.hpp"
 

@@ -16,7 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "../pipeline/scenes.hpp"
-#include "dem/pipeline/checkpoint.hpp"
+#include "dem/pipeline/formats/checkpoint.hpp"
 #include "tool_runner.hpp"
 
 namespace dem::analysis {

@@ -12,10 +12,10 @@
 
 #include "dem/boundary_control.hpp"
 #include "dem/measure.hpp"
-#include "dem/pipeline/checkpoint.hpp"
-#include "dem/pipeline/config.hpp"
-#include "dem/pipeline/loading_loop.hpp"
-#include "dem/pipeline/state_hash.hpp"
+#include "dem/pipeline/configuration/config.hpp"
+#include "dem/pipeline/formats/checkpoint.hpp"
+#include "dem/pipeline/formats/state_hash.hpp"
+#include "dem/pipeline/runtime/loading_loop.hpp"
 #include "scenes.hpp"
 
 namespace dem::pipeline {

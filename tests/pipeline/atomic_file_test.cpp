@@ -1,4 +1,4 @@
-#include "dem/pipeline/atomic_file.hpp"
+#include "dem/pipeline/formats/atomic_file.hpp"
 
 #include <gtest/gtest.h>
 

@@ -26,10 +26,10 @@
 #include <utility>
 #include <vector>
 
-#include "dem/pipeline/atomic_file.hpp"
-#include "dem/pipeline/checkpoint.hpp"
-#include "dem/pipeline/hdf5_file.hpp"
-#include "dem/pipeline/state_hash.hpp"
+#include "dem/pipeline/formats/atomic_file.hpp"
+#include "dem/pipeline/formats/checkpoint.hpp"
+#include "dem/pipeline/formats/hdf5_file.hpp"
+#include "dem/pipeline/formats/state_hash.hpp"
 #include "scenes.hpp"
 
 // HDF5 1.10 leaks a little on some error paths while reading damaged metadata; that is the

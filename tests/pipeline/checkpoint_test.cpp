@@ -1,4 +1,4 @@
-#include "dem/pipeline/checkpoint.hpp"
+#include "dem/pipeline/formats/checkpoint.hpp"
 
 #include <gtest/gtest.h>
 
@@ -8,10 +8,10 @@
 #include <stdexcept>
 #include <string>
 
-#include "dem/pipeline/atomic_file.hpp"
-#include "dem/pipeline/build_info.hpp"
-#include "dem/pipeline/hdf5_file.hpp"
-#include "dem/pipeline/state_hash.hpp"
+#include "dem/pipeline/formats/atomic_file.hpp"
+#include "dem/pipeline/formats/hdf5_file.hpp"
+#include "dem/pipeline/formats/state_hash.hpp"
+#include "dem/pipeline/runtime/build_info.hpp"
 #include "scenes.hpp"
 
 namespace dem::pipeline {

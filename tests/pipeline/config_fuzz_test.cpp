@@ -20,7 +20,7 @@
 #include <utility>
 #include <vector>
 
-#include "dem/pipeline/config.hpp"
+#include "dem/pipeline/configuration/config.hpp"
 #include "scenes.hpp"
 
 namespace {

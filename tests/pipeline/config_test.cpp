@@ -1,4 +1,4 @@
-#include "dem/pipeline/config.hpp"
+#include "dem/pipeline/configuration/config.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,6 +1,6 @@
 // Stages on one machine share its cores: each announces itself with a locked file, and a
 // sharing stage takes cores / running stages threads.
-#include "dem/pipeline/core_share.hpp"
+#include "dem/pipeline/runtime/core_share.hpp"
 
 #include <fcntl.h>
 #include <gtest/gtest.h>

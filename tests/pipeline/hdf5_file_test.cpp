@@ -1,4 +1,4 @@
-#include "dem/pipeline/hdf5_file.hpp"
+#include "dem/pipeline/formats/hdf5_file.hpp"
 
 #include <gtest/gtest.h>
 #include <hdf5.h>

@@ -1,6 +1,6 @@
 // The loop measures against closed forms: a linear elastic path (no area), the Masing loop of
 // an elastic-perfectly plastic element, and a Kelvin-Voigt ellipse.
-#include "dem/pipeline/hysteresis_loop.hpp"
+#include "dem/pipeline/runtime/hysteresis_loop.hpp"
 
 #include <gtest/gtest.h>
 

@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "dem/neighbor_search.hpp"
-#include "dem/pipeline/packing_csv.hpp"
+#include "dem/pipeline/formats/packing_csv.hpp"
 #include "scenes.hpp"
 
 namespace {

@@ -1,4 +1,4 @@
-#include "dem/pipeline/packing_csv.hpp"
+#include "dem/pipeline/formats/packing_csv.hpp"
 
 #include <gtest/gtest.h>
 

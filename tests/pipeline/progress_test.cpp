@@ -1,4 +1,4 @@
-#include "dem/pipeline/progress.hpp"
+#include "dem/pipeline/runtime/progress.hpp"
 
 #include <gtest/gtest.h>
 

@@ -21,11 +21,11 @@
 #include <nlohmann/json.hpp>
 
 #include "dem/measure.hpp"
-#include "dem/pipeline/checkpoint.hpp"
-#include "dem/pipeline/contact_lines.hpp"
-#include "dem/pipeline/hdf5_file.hpp"
-#include "dem/pipeline/stage_declaration.hpp"
-#include "dem/pipeline/xdmf.hpp"
+#include "dem/pipeline/formats/checkpoint.hpp"
+#include "dem/pipeline/formats/contact_lines.hpp"
+#include "dem/pipeline/formats/hdf5_file.hpp"
+#include "dem/pipeline/formats/xdmf.hpp"
+#include "dem/pipeline/runtime/stage_declaration.hpp"
 #include "scenes.hpp"
 
 extern char** environ;

@@ -10,10 +10,10 @@
 
 #include "dem/boundary_control.hpp"
 #include "dem/measure.hpp"
-#include "dem/pipeline/config.hpp"
-#include "dem/pipeline/loading_loop.hpp"
-#include "dem/pipeline/series_recorder.hpp"
-#include "dem/pipeline/stage_settings.hpp"
+#include "dem/pipeline/configuration/config.hpp"
+#include "dem/pipeline/configuration/stage_settings.hpp"
+#include "dem/pipeline/runtime/loading_loop.hpp"
+#include "dem/pipeline/runtime/series_recorder.hpp"
 #include "scenes.hpp"
 
 namespace dem::pipeline {

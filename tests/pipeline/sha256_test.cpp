@@ -1,4 +1,4 @@
-#include "dem/pipeline/sha256.hpp"
+#include "dem/pipeline/formats/sha256.hpp"
 
 #include <gtest/gtest.h>
 

@@ -16,7 +16,7 @@
 
 #include "../analysis/tool_runner.hpp"
 #include "dem/measure.hpp"
-#include "dem/pipeline/checkpoint.hpp"
+#include "dem/pipeline/formats/checkpoint.hpp"
 #include "scenes.hpp"
 
 namespace dem::pipeline {

@@ -15,9 +15,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "dem/pipeline/checkpoint.hpp"
-#include "dem/pipeline/config.hpp"
-#include "dem/pipeline/stage.hpp"
+#include "dem/pipeline/configuration/config.hpp"
+#include "dem/pipeline/formats/checkpoint.hpp"
+#include "dem/pipeline/runtime/stage.hpp"
 #include "scenes.hpp"
 
 namespace dem::pipeline {

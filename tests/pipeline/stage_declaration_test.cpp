@@ -4,9 +4,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "dem/pipeline/carried_state.hpp"
-#include "dem/pipeline/stage_arguments.hpp"
-#include "dem/pipeline/stage_declaration.hpp"
+#include "dem/pipeline/runtime/carried_state.hpp"
+#include "dem/pipeline/runtime/stage_arguments.hpp"
+#include "dem/pipeline/runtime/stage_declaration.hpp"
 
 namespace dem::pipeline {
 namespace {

@@ -9,11 +9,11 @@
 
 #include "dem/boundary_control.hpp"
 #include "dem/neighbor_search.hpp"
-#include "dem/pipeline/checkpoint.hpp"
-#include "dem/pipeline/config.hpp"
-#include "dem/pipeline/loading_loop.hpp"
-#include "dem/pipeline/stage.hpp"
-#include "dem/pipeline/stage_settings.hpp"
+#include "dem/pipeline/configuration/config.hpp"
+#include "dem/pipeline/configuration/stage_settings.hpp"
+#include "dem/pipeline/formats/checkpoint.hpp"
+#include "dem/pipeline/runtime/loading_loop.hpp"
+#include "dem/pipeline/runtime/stage.hpp"
 #include "scenes.hpp"
 
 namespace dem::pipeline {

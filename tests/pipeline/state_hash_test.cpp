@@ -1,4 +1,4 @@
-#include "dem/pipeline/state_hash.hpp"
+#include "dem/pipeline/formats/state_hash.hpp"
 
 #include <gtest/gtest.h>
 

@@ -7,9 +7,9 @@
 #include <vector>
 
 #include "dem/measure.hpp"
-#include "dem/pipeline/contact_lines.hpp"
-#include "dem/pipeline/state_hash.hpp"
-#include "dem/pipeline/xdmf.hpp"
+#include "dem/pipeline/formats/contact_lines.hpp"
+#include "dem/pipeline/formats/state_hash.hpp"
+#include "dem/pipeline/formats/xdmf.hpp"
 #include "scenes.hpp"
 
 namespace dem::pipeline {

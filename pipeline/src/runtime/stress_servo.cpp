@@ -1,0 +1,49 @@
+#include "dem/pipeline/runtime/stress_servo.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "dem/boundary_control.hpp"
+
+namespace dem::pipeline {
+
+ServoReading servo_control_step(dem::System& s, const LoadingLoop& loop, double target, double gain,
+                                double control_time, double max_rate_config, bool zero_shear) {
+  ServoReading reading;
+  reading.stress = stress_state(s);
+  const double max_rate = std::min(max_rate_config, loop.quasi_static_rate(reading.stress.p));
+  const dem::AffineStiffness stiffness = dem::affine_stiffness(s);
+  const double stiffness_floor = 1e3 * target;
+  dem::BoundaryRates rates;
+  for (int a = 0; a < 3; ++a) {
+    const double error = reading.stress.sigma(a, a) - target;
+    if (std::abs(error) / target >= reading.worst_error) {
+      reading.worst_error = std::abs(error) / target;
+      reading.worst_axis = a;
+    }
+    // Extension-positive rate, compression-positive stress: compress while below target.
+    const double rate =
+        gain * error / (std::max(stiffness.normal[a], stiffness_floor) * control_time);
+    rates.normal[a] = std::clamp(rate, -max_rate, max_rate);
+  }
+  if (zero_shear) {
+    const double tau = reading.stress.tau;
+    if (std::abs(tau) / target >= reading.worst_error) {
+      reading.worst_error = std::abs(tau) / target;
+      reading.worst_axis = 3;
+    }
+    // A positive shear rate raises tau_zx: shear against the stress the specimen carries.
+    const double rate =
+        -gain * tau / (std::max(stiffness.shear_zx, stiffness_floor) * control_time);
+    rates.shear = std::clamp(rate, -max_rate, max_rate);
+  }
+  dem::set_rates(s, rates, true);
+  return reading;
+}
+
+const char* servo_axis_name(int axis) {
+  static const char* names[4] = {"xx", "yy", "zz", "zx"};
+  return names[std::clamp(axis, 0, 3)];
+}
+
+}  // namespace dem::pipeline
