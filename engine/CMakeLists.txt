@@ -2,7 +2,13 @@ add_library(dem_engine
   src/material.cpp
   src/particles.cpp
   src/neighbor_search.cpp
-  src/system.cpp
+  src/scene.cpp
+  src/spatial_sort.cpp
+  src/contact_history.cpp
+  src/pair_list_build.cpp
+  src/thread_plan.cpp
+  src/force_loop.cpp
+  src/integration.cpp
   src/time_step.cpp
   src/thread_balance.cpp
   src/measure.cpp
