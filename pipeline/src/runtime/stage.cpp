@@ -206,6 +206,166 @@ void record_core_sharing(const StageRun& run, nlohmann::json& event) {
   event["wall_s_by_threads"] = seconds;
 }
 
+// The command line every stage shares (design.md's CLI contract).
+struct StagePaths {
+  std::string config, in, out, events;
+  std::vector<std::string> overrides;
+};
+
+void add_common_options(CLI::App& app, const StageDeclaration& d, StagePaths& paths) {
+  app.add_option("--config", paths.config, "experiment configuration (JSON)")->required();
+  if (d.needs_input) app.add_option("--in", paths.in, "input checkpoint (HDF5)")->required();
+  app.add_option("--out", paths.out, "output checkpoint (HDF5), written atomically")->required();
+  app.add_option("--set", paths.overrides,
+                 "override a configuration value: dotted.key=JSON (repeatable)");
+  app.add_option("--events", paths.events,
+                 "append-only provenance log (default: events.jsonl beside --out)");
+}
+
+// Fail before hours of computing, not after: the output must not be the input, nor a folder,
+// and its folder must exist and be writable.
+void refuse_unwritable_output(const StagePaths& paths) {
+  if (!paths.in.empty() && fs::exists(paths.out) && fs::exists(paths.in) &&
+      fs::equivalent(paths.in, paths.out))
+    throw std::invalid_argument("--out " + paths.out + " is the input checkpoint");
+  if (fs::is_directory(paths.out))
+    throw std::invalid_argument("--out " + paths.out + " is a folder, not a checkpoint file");
+  fs::path dir = fs::path(paths.out).parent_path();
+  if (dir.empty()) dir = ".";
+  if (!fs::is_directory(dir) || access(dir.c_str(), W_OK) != 0)
+    throw std::runtime_error(paths.out + ": the output folder " + dir.string() +
+                             " does not exist or is not writable");
+}
+
+// The configuration, the threads and, for a stage that continues a state, its input of a kind
+// the declaration accepts.
+void prepare_run(StageRun& run, const StageDeclaration& d, const StagePaths& paths,
+                 nlohmann::json& event) {
+  run.config = load_experiment(paths.config, paths.overrides);
+  event["config"] = run.config;
+  event["experiment"] = run.config["name"];
+  int threads = configured_threads(run.config);
+#ifdef _OPENMP
+  omp_set_num_threads(threads);
+#endif
+  start_core_sharing(run, threads);
+  if (run.core_share) threads = run.core_share->threads();
+  event["threads"] = threads;
+  if (d.needs_input) {
+    run.input = read_checkpoint(paths.in);
+    const std::string& kind = run.input->extras.kind;
+    // Whatever a stage accepts, the state of a failed run is no result to continue from.
+    if (kind == "diagnostic")
+      throw std::invalid_argument(paths.in +
+                                  " is the diagnostic state of a failed stage (see its last "
+                                  "provenance event), not a result: inspect it with dem-inspect");
+    bool ok = d.input_kinds.empty();
+    for (const auto& k : d.input_kinds) ok = ok || k == kind;
+    if (!ok) {
+      std::string list;
+      for (const auto& k : d.input_kinds) list += (list.empty() ? "" : ", ") + k;
+      throw std::invalid_argument(paths.in + " holds a '" + kind + "' state; " + d.executable +
+                                  " needs one of: " + list);
+    }
+    event["input_state_hash"] = run.input->state_hash;
+    run.system = run.input->system;
+    run.extras = run.input->extras;
+  }
+  run.carried =
+      carried_state_from(run.extras.controller, paths.in.empty() ? "the new state" : paths.in);
+  run.extras.experiment = string_at(run.config, "name");
+  check_declared_arguments(d, run.arguments, run.input ? run.input->extras.kind : "");
+}
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// The output checkpoint and its event, after the protocol ran.
+void write_result(StageRun& run, const StageDeclaration& d, const StagePaths& paths,
+                  nlohmann::json& event, std::chrono::steady_clock::time_point wall_start) {
+  const auto declares = [&](const std::string& kind) {
+    return std::find(d.output_kinds.begin(), d.output_kinds.end(), kind) != d.output_kinds.end();
+  };
+  if (!declares(run.output_kind) &&
+      !(declares("input") && run.input && run.output_kind == run.input->extras.kind))
+    throw std::logic_error(d.executable + " wrote a '" + run.output_kind +
+                           "' state, which stages/declarations.json does not declare");
+  run.extras.kind = run.output_kind;
+  run.extras.controller = carried_state_json(run.carried);
+  run.extras.model = model_identity(run.system.material);
+  const std::string output_hash = state_hash(run.system);
+  event["output_state_hash"] = output_hash;
+  event["steps"] = run.steps_run;
+  event["summary"] = run.summary;
+  if (run.energy_closure) event["summary"]["energy_closure"] = *run.energy_closure;
+  if (run.system.numerics.step_cuts > 0) {
+    // The scene densified past the step the stage began with (System::numerics).
+    event["summary"]["step_cuts"] = run.system.numerics.step_cuts;
+    event["summary"]["dt_end_s"] = run.system.numerics.dt;
+    std::fprintf(stderr, "[%s] the sliding dashpots' limit cut the step %llu times, to %.4g s\n",
+                 d.stage.c_str(), static_cast<unsigned long long>(run.system.numerics.step_cuts),
+                 run.system.numerics.dt);
+  }
+  event["end_utc"] = utc_now();
+  event["wall_s"] = seconds_since(wall_start);
+  record_core_sharing(run, event);
+  event["status"] = "ok";
+  run.extras.events.push_back(event);
+  write_checkpoint(paths.out, run.system, run.extras);
+  write_xdmf_sidecar_or_warn(paths.out, run.system, d.executable);
+  append_line(paths.events, event.dump());
+  std::fprintf(stderr, "[%s] wrote %s (%s, state %s) in %s s\n", d.stage.c_str(), paths.out.c_str(),
+               run.output_kind.c_str(), output_hash.substr(0, 12).c_str(),
+               std::to_string(event["wall_s"].get<double>()).c_str());
+}
+
+// A failed stage: one line on stderr, the failed event in the log, the state at a guard trip
+// as a diagnostic checkpoint; returns the exit status.
+int record_failure(const std::exception& e, StageRun& run, const StageDeclaration& d,
+                   const StagePaths& paths, nlohmann::json& event,
+                   std::chrono::steady_clock::time_point wall_start) {
+  const std::string message = one_line(e.what());
+  std::fprintf(stderr, "%s: error: %s\n", d.executable.c_str(), message.c_str());
+  event["status"] = "failed";
+  event["error"] = message;
+  // 0: refused before its first step (a bad setting), not stopped on the way.
+  event["steps"] = run.steps_run;
+  record_core_sharing(run, event);
+  event["end_utc"] = utc_now();
+  event["wall_s"] = seconds_since(wall_start);
+  const auto* terminated = dynamic_cast<const Terminated*>(&e);
+  if (terminated) event["signal"] = terminated->signal();
+  // A stage stopped by a signal exits as a process killed by it would.
+  const int exit_status = terminated ? 128 + terminated->signal() : 1;
+  if (const auto* tripped = dynamic_cast<const GuardTripped*>(&e)) {
+    const dem::GuardTrip& t = tripped->trip();
+    // NaN and inf have no JSON form; the text of the message keeps them.
+    const auto json_number = [](double x) {
+      return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(std::to_string(x));
+    };
+    event["guard"] = {{"step", t.step},
+                      {"where", t.where},
+                      {"quantity", t.quantity},
+                      {"value", json_number(t.value)},
+                      {"limit", json_number(t.limit)},
+                      {"detail", t.detail}};
+    write_diagnostic(d, run, paths.in, paths.out, event);
+  }
+  // Where the output folder itself is missing, that was the error: there is no log to add to.
+  std::filesystem::path log_folder = std::filesystem::path(paths.events).parent_path();
+  if (log_folder.empty()) log_folder = ".";
+  std::error_code folder_error;
+  if (!std::filesystem::is_directory(log_folder, folder_error)) return exit_status;
+  try {
+    append_line(paths.events, event.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+  } catch (const std::exception& log_error) {
+    std::fprintf(stderr, "%s: error: could not record the failure: %s\n", d.executable.c_str(),
+                 one_line(log_error.what()).c_str());
+  }
+  return exit_status;
+}
+
 }  // namespace
 
 int stage_main(int argc, char** argv, const StageSpec& spec) {
@@ -218,22 +378,15 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
   }
   const StageDeclaration& d = *declared;
   CLI::App app{d.executable + ": " + d.description};
-  std::string config_path, in_path, out_path, events_path;
-  std::vector<std::string> overrides;
-  app.add_option("--config", config_path, "experiment configuration (JSON)")->required();
-  if (d.needs_input) app.add_option("--in", in_path, "input checkpoint (HDF5)")->required();
-  app.add_option("--out", out_path, "output checkpoint (HDF5), written atomically")->required();
-  app.add_option("--set", overrides,
-                 "override a configuration value: dotted.key=JSON (repeatable)");
-  app.add_option("--events", events_path,
-                 "append-only provenance log (default: events.jsonl beside --out)");
+  StagePaths paths;
+  add_common_options(app, d, paths);
   const DeclaredOptions stage_arguments(app, d);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
-  if (events_path.empty()) events_path = default_events_path(out_path);
+  if (paths.events.empty()) paths.events = default_events_path(paths.out);
   catch_termination_signals();
 
   const auto wall_start = std::chrono::steady_clock::now();
@@ -245,142 +398,21 @@ int stage_main(int argc, char** argv, const StageSpec& spec) {
                           {"host", hostname()},
                           {"start_utc", utc_now()},
                           {"arguments", stage_arguments.recorded()},
-                          {"input", in_path},
-                          {"output", out_path}};
+                          {"input", paths.in},
+                          {"output", paths.out}};
   record_slurm_job(event);
   StageRun run;
   run.stage = d.stage;
   run.arguments = event["arguments"];
   try {
-    if (!in_path.empty() && fs::exists(out_path) && fs::exists(in_path) &&
-        fs::equivalent(in_path, out_path))
-      throw std::invalid_argument("--out " + out_path + " is the input checkpoint");
-    // Fail before hours of computing, not after: the output folder must exist and be writable.
-    if (fs::is_directory(out_path))
-      throw std::invalid_argument("--out " + out_path + " is a folder, not a checkpoint file");
-    {
-      fs::path dir = fs::path(out_path).parent_path();
-      if (dir.empty()) dir = ".";
-      if (!fs::is_directory(dir) || access(dir.c_str(), W_OK) != 0)
-        throw std::runtime_error(out_path + ": the output folder " + dir.string() +
-                                 " does not exist or is not writable");
-    }
-    run.config = load_experiment(config_path, overrides);
-    event["config"] = run.config;
-    event["experiment"] = run.config["name"];
-    int threads = configured_threads(run.config);
-#ifdef _OPENMP
-    omp_set_num_threads(threads);
-#endif
-    start_core_sharing(run, threads);
-    if (run.core_share) threads = run.core_share->threads();
-    event["threads"] = threads;
-    if (d.needs_input) {
-      run.input = read_checkpoint(in_path);
-      const std::string& kind = run.input->extras.kind;
-      // Whatever a stage accepts, the state of a failed run is no result to continue from.
-      if (kind == "diagnostic")
-        throw std::invalid_argument(in_path +
-                                    " is the diagnostic state of a failed stage (see its last "
-                                    "provenance event), not a result: inspect it with dem-inspect");
-      bool ok = d.input_kinds.empty();
-      for (const auto& k : d.input_kinds) ok = ok || k == kind;
-      if (!ok) {
-        std::string list;
-        for (const auto& k : d.input_kinds) list += (list.empty() ? "" : ", ") + k;
-        throw std::invalid_argument(in_path + " holds a '" + kind + "' state; " + d.executable +
-                                    " needs one of: " + list);
-      }
-      event["input_state_hash"] = run.input->state_hash;
-      run.system = run.input->system;
-      run.extras = run.input->extras;
-    }
-    run.carried =
-        carried_state_from(run.extras.controller, in_path.empty() ? "the new state" : in_path);
-    run.extras.experiment = string_at(run.config, "name");
-    check_declared_arguments(d, run.arguments, run.input ? run.input->extras.kind : "");
+    refuse_unwritable_output(paths);
+    prepare_run(run, d, paths, event);
     if (spec.validate) spec.validate(run);
     spec.protocol(run);
-    const auto declares = [&](const std::string& kind) {
-      return std::find(d.output_kinds.begin(), d.output_kinds.end(), kind) != d.output_kinds.end();
-    };
-    if (!declares(run.output_kind) &&
-        !(declares("input") && run.input && run.output_kind == run.input->extras.kind))
-      throw std::logic_error(d.executable + " wrote a '" + run.output_kind +
-                             "' state, which stages/declarations.json does not declare");
-    run.extras.kind = run.output_kind;
-    run.extras.controller = carried_state_json(run.carried);
-    run.extras.model = model_identity(run.system.material);
-    const std::string output_hash = state_hash(run.system);
-    event["output_state_hash"] = output_hash;
-    event["steps"] = run.steps_run;
-    event["summary"] = run.summary;
-    if (run.energy_closure) event["summary"]["energy_closure"] = *run.energy_closure;
-    if (run.system.numerics.step_cuts > 0) {
-      // The scene densified past the step the stage began with (System::numerics).
-      event["summary"]["step_cuts"] = run.system.numerics.step_cuts;
-      event["summary"]["dt_end_s"] = run.system.numerics.dt;
-      std::fprintf(stderr, "[%s] the sliding dashpots' limit cut the step %llu times, to %.4g s\n",
-                   d.stage.c_str(), static_cast<unsigned long long>(run.system.numerics.step_cuts),
-                   run.system.numerics.dt);
-    }
-    event["end_utc"] = utc_now();
-    event["wall_s"] =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-    record_core_sharing(run, event);
-    event["status"] = "ok";
-    run.extras.events.push_back(event);
-    write_checkpoint(out_path, run.system, run.extras);
-    write_xdmf_sidecar_or_warn(out_path, run.system, d.executable);
-    append_line(events_path, event.dump());
-    std::fprintf(stderr, "[%s] wrote %s (%s, state %s) in %s s\n", d.stage.c_str(),
-                 out_path.c_str(), run.output_kind.c_str(), output_hash.substr(0, 12).c_str(),
-                 std::to_string(event["wall_s"].get<double>()).c_str());
+    write_result(run, d, paths, event, wall_start);
     return 0;
   } catch (const std::exception& e) {
-    const std::string message = one_line(e.what());
-    std::fprintf(stderr, "%s: error: %s\n", d.executable.c_str(), message.c_str());
-    event["status"] = "failed";
-    event["error"] = message;
-    // 0: refused before its first step (a bad setting), not stopped on the way.
-    event["steps"] = run.steps_run;
-    record_core_sharing(run, event);
-    event["end_utc"] = utc_now();
-    event["wall_s"] =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-    const auto* terminated = dynamic_cast<const Terminated*>(&e);
-    if (terminated) {
-      event["signal"] = terminated->signal();
-    }
-    // A stage stopped by a signal exits as a process killed by it would.
-    const int exit_status = terminated ? 128 + terminated->signal() : 1;
-    if (const auto* tripped = dynamic_cast<const GuardTripped*>(&e)) {
-      const dem::GuardTrip& t = tripped->trip();
-      // NaN and inf have no JSON form; the text of the message keeps them.
-      const auto json_number = [](double x) {
-        return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(std::to_string(x));
-      };
-      event["guard"] = {{"step", t.step},
-                        {"where", t.where},
-                        {"quantity", t.quantity},
-                        {"value", json_number(t.value)},
-                        {"limit", json_number(t.limit)},
-                        {"detail", t.detail}};
-      write_diagnostic(d, run, in_path, out_path, event);
-    }
-    // Where the output folder itself is missing, that was the error: there is no log to add to.
-    std::filesystem::path log_folder = std::filesystem::path(events_path).parent_path();
-    if (log_folder.empty()) log_folder = ".";
-    std::error_code folder_error;
-    if (!std::filesystem::is_directory(log_folder, folder_error)) return exit_status;
-    try {
-      append_line(events_path,
-                  event.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
-    } catch (const std::exception& log_error) {
-      std::fprintf(stderr, "%s: error: could not record the failure: %s\n", d.executable.c_str(),
-                   one_line(log_error.what()).c_str());
-    }
-    return exit_status;
+    return record_failure(e, run, d, paths, event, wall_start);
   }
 }
 
