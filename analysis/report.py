@@ -249,7 +249,6 @@ def sign_changes(points):
 
 
 # numerics.energy_closure_warning's default: above it, a stage warns in its log.
-ENERGY_CLOSURE_WARNING = 0.02
 
 
 def dashpot_share(rows, mask):
@@ -292,7 +291,9 @@ def stage_record(tables, state):
     return {"kind": doc.get("kind", "?"), "stage": event.get("stage", "?"),
             "steps": event.get("steps"), "wall_s": event.get("wall_s"),
             "energy_closure": summary.get("energy_closure"), "closure_j": closure_j,
-            "max_inertial": max_inertial}
+            "max_inertial": max_inertial,
+            # The stage's own limit, as its resolved configuration gave it.
+            "closure_warning": (event.get("numerics") or {}).get("energy_closure_warning")}
 
 
 ENERGY_COLUMNS = ("kinetic_energy", "strain_energy", "boundary_work", "slip_heat",
@@ -450,26 +451,30 @@ def checkpoints_section(w, tables, expected, present, missing):
     """The table of checkpoints: each one's stage, steps, wall time, energy closure and hash."""
     w("## Checkpoints")
     w("")
+    stage_rows = [(state, stage_record(tables, state)) for state in
+                  expected + sorted(present - set(expected)) if state in present]
+    limits = sorted({r["closure_warning"] for _, r in stage_rows
+                     if r["closure_warning"] is not None})
     w("Each row is the stage that wrote the checkpoint: its steps, wall time and share of the "
       "whole study's stage time, the largest inertial number I sampled in it, and its energy "
       "balance closure: in J, ΔE_kin + ΔE_strain + heat − boundary work over its series, and "
       "relative, |that| / max(|work|, E_start) with E_start the kinetic and strain energy the "
       "specimen holds at the stage's first sample (flagged ⚠ above "
-      f"{ENERGY_CLOSURE_WARNING:g}, the default numerics.energy_closure_warning). At zero stress "
+      "the stage's numerics.energy_closure_warning, "
+      + (" / ".join(f"{x:g}" for x in limits) or "not recorded") + " here). At zero stress "
       "both work and E_start are tiny: the J column says how much energy the relative one "
       "stands for (docs/reliability.md, \"The energy closure of the published run\").")
     w("")
     w("| checkpoint | kind | stage | steps | wall (s) | share | max I | closure (J) | "
       "closure (relative) | state hash |")
     w("|---|---|---|---|---|---|---|---|---|---|")
-    stage_rows = [(state, stage_record(tables, state)) for state in
-                  expected + sorted(present - set(expected)) if state in present]
     total_wall = sum(r["wall_s"] or 0.0 for _, r in stage_rows)
     flagged = []
     for state, r in stage_rows:
         closure = r["energy_closure"]
         mark = ""
-        if closure is not None and abs(closure) > ENERGY_CLOSURE_WARNING:
+        limit = r["closure_warning"]
+        if closure is not None and limit is not None and abs(closure) > limit:
             mark = " ⚠"
             flagged.append(state)
         share = f"{100 * r['wall_s'] / total_wall:.1f} %" if r["wall_s"] and total_wall else "–"

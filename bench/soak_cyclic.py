@@ -60,8 +60,12 @@ def main():
     ap.add_argument("--set", action="append", default=[], help="extra dotted.key=JSON override")
     args = ap.parse_args()
 
-    with open(args.exp) as f:
-        closure_limit = json.load(f).get("numerics", {}).get("energy_closure_warning", 0.02)
+    # The limit as the stage applies it: the schema's default where the file sets none.
+    resolved = subprocess.run([os.path.join(args.bin, "dem-config"), "--resolve", args.exp],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if resolved.returncode != 0:
+        sys.exit(f"soak_cyclic: {args.exp}: {resolved.stderr.strip()}")
+    closure_limit = json.loads(resolved.stdout)["numerics"]["energy_closure_warning"]
     os.makedirs(args.out, exist_ok=True)
     out = os.path.join(args.out, "soak.h5")
     if os.path.exists(out):

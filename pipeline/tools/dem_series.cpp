@@ -39,8 +39,9 @@ nlohmann::ordered_json lineage_summary(const std::string& path,
     segments.push_back({{"segment", k}, {"stage", s.name}, {"rows", s.rows.size()}});
   }
   out["segments"] = segments;
-  // The events without the bulky resolved configuration: a report needs what was done and
-  // what came out, and dem-provenance shows the rest.
+  // The events without the bulky resolved configuration, but with its numerics: a report
+  // needs what was done, what came out and the limits it was held to; dem-provenance shows the
+  // rest.
   nlohmann::ordered_json events = nlohmann::ordered_json::array();
   for (const nlohmann::json& event : checkpoint.extras.events) {
     nlohmann::ordered_json brief;
@@ -48,6 +49,10 @@ nlohmann::ordered_json lineage_summary(const std::string& path,
          {"stage", "arguments", "summary", "status", "input_state_hash", "output_state_hash",
           "steps", "wall_s", "threads", "engine_version", "start_utc", "end_utc"})
       if (event.contains(key)) brief[key] = event[key];
+    // The numerics are small, and hold the limits a report judges the stage by.
+    if (event.contains("config") && event["config"].is_object() &&
+        event["config"].contains("numerics"))
+      brief["numerics"] = event["config"]["numerics"];
     events.push_back(brief);
   }
   out["events"] = events;
