@@ -138,11 +138,13 @@ void hold_generation_pressure(StageRun& run, LoadingLoop& loop, const ServoSetti
   const double control_time = control_interval * s.numerics.dt;
   const uint64_t first = loop.steps();
   uint64_t settled_since = 0;
-  double unbalanced = -1.0;
+  double unbalanced = -1.0;  // not measured yet: the stresses have not held within tolerance
+  ServoReading last;
   for (bool done = false; !done;) {
     loop.compute_forces();
     if (loop.steps() % control_interval == 0) {
       const ServoReading r = servo_control_step(s, loop, p_cap, gain, control_time, max_rate);
+      last = r;
       settled_since = r.worst_error < tolerance ? settled_since + control_interval : 0;
       if (settled_since >= hold_steps) {
         unbalanced = measure(s).mean_unbalanced_ratio;
@@ -164,12 +166,24 @@ void hold_generation_pressure(StageRun& run, LoadingLoop& loop, const ServoSetti
       }
     }
     loop.advance();
-    if (!done && loop.steps() - first >= max_steps)
+    if (!done && loop.steps() - first >= max_steps) {
+      // Which criterion failed: the stresses' tolerance over the hold, or the equilibrium.
+      char why[320];
+      if (unbalanced < 0)
+        std::snprintf(why, sizeof why,
+                      "the stresses never held within consolidation.tolerance = %g for "
+                      "consolidation.hold_steps = %llu steps; last worst axis error %.3g%% on %s",
+                      tolerance, static_cast<unsigned long long>(hold_steps),
+                      100 * last.worst_error, servo_axis_name(last.worst_axis));
+      else
+        std::snprintf(why, sizeof why,
+                      "last unbalanced ratio %.3g vs consolidation.unbalanced_ratio = %g",
+                      unbalanced, unbalanced_limit);
       throw std::runtime_error(
           "the generation servo did not reach equilibrium at specimen.generation_pressure = " +
-          std::to_string(p_cap) +
-          " Pa within consolidation.max_steps = " + std::to_string(max_steps) +
-          " steps (last unbalanced ratio " + std::to_string(unbalanced) + ")");
+          std::to_string(p_cap) + " Pa within consolidation.max_steps = " +
+          std::to_string(max_steps) + " steps (" + why + ")");
+    }
   }
 }
 

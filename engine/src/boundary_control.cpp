@@ -65,4 +65,37 @@ AffineStiffness affine_stiffness(const System& s) {
   return k;
 }
 
+AffineDamping affine_damping(const System& s) {
+  AffineDamping d;
+  const Material& m = s.material;
+  if (!m.has_dashpots()) return d;
+  const Particles& p = s.particles;
+  const PairList& pl = s.pairs;
+  // c_n = 2 beta_n sqrt(k_n m_c) and c_s = 2 beta_s sqrt(k_s m_c), as the law has them.
+  const double normal = 2.0 * m.beta_n * std::sqrt(m.kn);
+  const double shear = 2.0 * m.beta_s * std::sqrt(m.ks);
+  for (size_t c = 0; c < pl.size(); ++c) {
+    if (!pl.active(c)) continue;
+    const Vec3 l = p.x[pl.p2[c]] + s.cell.image_shift(pl.image[c]) - p.x[pl.p1[c]];
+    const Vec3 n = l.normalized();
+    const double sqrt_mass = pl.constants.sqrt_effective_mass[c];
+    const double cn = normal * sqrt_mass, cs = shear * sqrt_mass;
+    for (int j = 0; j < 4; ++j) {
+      // The affine field's relative velocity across the branch per unit rate j.
+      Vec3 v = Vec3::Zero();
+      if (j < 3)
+        v[j] = l[j];
+      else
+        v.x() = l.z();
+      const double vn = n.dot(v);
+      const Vec3 f = cn * vn * n + cs * (v - vn * n);
+      // The force resists the motion: compression-positive stress falls as the rate rises.
+      for (int i = 0; i < 3; ++i) d.response(i, j) -= f[i] * l[i];
+      d.response(3, j) -= 0.5 * (f.x() * l.z() + f.z() * l.x());
+    }
+  }
+  d.response /= s.volume();
+  return d;
+}
+
 }  // namespace dem

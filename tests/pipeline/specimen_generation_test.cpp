@@ -123,5 +123,32 @@ TEST(SpecimenGeneration, AFrictionlessGasThatJamsAboveTheOnsetIsAnError) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("onset.h5")));
 }
 
+// A pressure hold cut short before its stresses ever hold within tolerance says so, and by how
+// much they missed, instead of an unbalanced ratio that was never measured.
+TEST(SpecimenGeneration, AHoldOutOfStepsSaysWhichCriterionItMissed) {
+  test::ScratchDir dir;
+  const json config = {{"name", "hold"},
+                       {"material", json::object()},
+                       {"numerics", {{"max_inertial_number", 0.01}, {"threads", 1}}},
+                       {"specimen",
+                        {{"n_grains", 80},
+                         {"walls", false},
+                         {"generation_target", "pressure"},
+                         {"generation_mu", 0.0}}},
+                       {"consolidation", {{"max_steps", 20}}},
+                       {"cyclic", {{"strain_rate", 5.0}}},
+                       {"monotonic", {{"strain_rate", 5.0}}}};
+  std::ofstream(dir.file("hold.json")) << config.dump(2);
+  const auto result = run_command(
+      tool("dem-specimen") + " --config " + dir.file("hold.json") + " --out " + dir.file("hold.h5"),
+      dir.path().string());
+  EXPECT_EQ(result.status, 1);
+  EXPECT_NE(result.err.find("never held within consolidation.tolerance"), std::string::npos)
+      << result.err;
+  EXPECT_NE(result.err.find("worst axis error"), std::string::npos) << result.err;
+  EXPECT_EQ(result.err.find("-1.0"), std::string::npos) << result.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("hold.h5")));
+}
+
 }  // namespace
 }  // namespace dem::pipeline

@@ -35,4 +35,19 @@ struct AffineStiffness {
 };
 AffineStiffness affine_stiffness(const System& s);
 
+// What the dashpots add to the Love stress at once when set_rates(..., affine) changes the
+// boundary rates (Pa s), before the grains relax: every dashpot acting on the relative
+// velocity G l of the affine field over its branch l, the normal one on its part along n, the
+// shear one on the rest. Rows and columns are xx, yy, zz and zx: response(i, j) is the change
+// of sigma_i (compression-positive; sigma_zx for zx) per unit change of rate j
+// (extension-positive strain rates, and gamma_zx's rate). A stress servo reads this part in
+// the same control step as the rate it set, so it feeds back without delay (stress_servo.hpp).
+// It bounds the response from above: the shear dashpots of sliding contacts and the normal
+// ones in tension count even where dashpot_mode cuts them, and a wall contact counts with its
+// whole branch, as in affine_stiffness.
+struct AffineDamping {
+  Eigen::Matrix4d response = Eigen::Matrix4d::Zero();
+};
+AffineDamping affine_damping(const System& s);
+
 }  // namespace dem

@@ -14,13 +14,28 @@ struct ServoReading {
   double worst_error = 0.0;  // max of |sigma_ii - target| / target over the axes, and of
                              // |tau_zx| / target under zero_shear (dimensionless)
   int worst_axis = 0;        // 0, 1, 2 for xx, yy, zz; 3 for tau_zx
+  // The largest loop gain of the dashpots over the controlled axes, before the bound
+  // (max_viscous_loop_gain; dimensionless).
+  double viscous_loop_gain = 0.0;
 };
+
+// The servo reads the stress with its dashpots' part, and a rate it sets changes that part at
+// once (the affine kick of set_rates): axis a reads back b_a = gain sum_j |C_aj| / (K_aa
+// control_time) of its own correction within the same control step (C: affine_damping). As
+// b_a nears 1 - gain/2 the loop flips its rates every control step and grows to the rate
+// clamp: the walls then shake at the clamp for ever, the stress within tolerance and the
+// unbalanced ratio stuck above its limit (strong dashpots at a small step, or large grains
+// whose dashpots scale with their mass at the step of the small ones). Where b_a would pass
+// this bound, the axis's gain is scaled down to meet it; below it the gain is the configured
+// one, bit for bit.
+inline constexpr double max_viscous_loop_gain = 0.5;
 
 // Sets the boundary rates for one control step of length control_time (s): rate_i =
 // gain (sigma_ii - target) / (K_ii control_time), K the affine stiffness (floored at 1e3
 // target so that a gas is not driven at an infinite rate), clamped to |rate_i| at most
 // max_rate (1/s) and the loop's quasi-static rate at the p' read. Under zero_shear the shear
-// rate is -gain tau_zx / (K_zx control_time), clamped alike. Returns what it read.
+// rate is -gain tau_zx / (K_zx control_time), clamped alike. An axis's gain is held to
+// max_viscous_loop_gain's bound. Returns what it read.
 ServoReading servo_control_step(dem::System& s, const LoadingLoop& loop, double target, double gain,
                                 double control_time, double max_rate, bool zero_shear = false);
 
