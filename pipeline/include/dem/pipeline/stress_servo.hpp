@@ -23,11 +23,14 @@ struct ServoReading {
 // once (the affine kick of set_rates): axis a reads back b_a = gain sum_j |C_aj| / (K_aa
 // control_time) of its own correction within the same control step (C: affine_damping). As
 // b_a nears 1 - gain/2 the loop flips its rates every control step and grows to the rate
-// clamp: the walls then shake at the clamp for ever, the stress within tolerance and the
-// unbalanced ratio stuck above its limit (strong dashpots at a small step, or large grains
-// whose dashpots scale with their mass at the step of the small ones). Where b_a would pass
-// this bound, the axis's gain is scaled down to meet it; below it the gain is the configured
-// one, bit for bit.
+// clamp: the boundaries then shake at the clamp for ever, and the stress or the unbalanced
+// ratio never meets its criterion (strong dashpots at a small step, or large grains whose
+// dashpots scale with their mass at the step of the small ones). Where b_a would pass this
+// bound, the axis's gain is scaled down to meet it; below it the gain is the configured one,
+// bit for bit. 0.5 lies between Table 1's law at the default step (b <= 0.27) and the scenes
+// that converged without it (up to 0.87; those that never did, 1.4 and more): a margin for the
+// non-affine part of the response and the coupling of the axes, which the one-axis threshold
+// leaves out.
 inline constexpr double max_viscous_loop_gain = 0.5;
 
 // Sets the boundary rates for one control step of length control_time (s): rate_i =
