@@ -17,9 +17,9 @@
 
 #include "dem/boundary_control.hpp"
 #include "dem/measure.hpp"
-#include "dem/pipeline/config.hpp"
-#include "dem/pipeline/loading_loop.hpp"
-#include "dem/pipeline/stress_servo.hpp"
+#include "dem/pipeline/configuration/config.hpp"
+#include "dem/pipeline/runtime/loading_loop.hpp"
+#include "dem/pipeline/runtime/stress_servo.hpp"
 #include "dem/time_step.hpp"
 #include "scenes.hpp"
 
