@@ -45,32 +45,17 @@ double shear_strain(const System& s, double reference_displacement) {
   return (shear_displacement(s) - reference_displacement) / shear_height(s);
 }
 
-AffineStiffness affine_stiffness(const System& s) {
-  const Particles& p = s.particles;
-  const PairList& pl = s.pairs;
-  AffineStiffness k;
-  for (size_t c = 0; c < pl.size(); ++c) {
-    if (!pl.active(c)) continue;
-    const Vec3 l = p.x[pl.p2[c]] + s.cell.image_shift(pl.image[c]) - p.x[pl.p1[c]];
-    const Vec3 n = l.normalized();
-    k.normal += s.material.kn * l.cwiseProduct(n).cwiseAbs2();
-    // A shear dgamma moves the ends apart by dgamma l_z along x: dF_n = k_n dgamma l_z n_x,
-    // whose x part k_n dgamma l_z n_x^2 on the branch's l_z adds k_n (l_z n_x)^2 dgamma to
-    // V sigma_xz.
-    k.shear_zx += s.material.kn * (l.z() * n.x()) * (l.z() * n.x());
-  }
-  const double v = s.volume();
-  k.normal /= v;
-  k.shear_zx /= v;
-  return k;
-}
+namespace {
 
-AffineDamping affine_damping(const System& s) {
-  AffineDamping d;
-  const Material& m = s.material;
-  if (!m.has_dashpots()) return d;
+// The springs' part, and the dashpots' where `with_damping`, of the contacts' affine response.
+AffineResponse response_of(const System& s, bool with_damping) {
   const Particles& p = s.particles;
   const PairList& pl = s.pairs;
+  const Material& m = s.material;
+  AffineResponse r;
+  AffineStiffness& k = r.stiffness;
+  Eigen::Matrix4d& d = r.damping.response;
+  const bool damped = with_damping && m.has_dashpots();
   // c_n = 2 beta_n sqrt(k_n m_c) and c_s = 2 beta_s sqrt(k_s m_c), as the law has them.
   const double normal = 2.0 * m.beta_n * std::sqrt(m.kn);
   const double shear = 2.0 * m.beta_s * std::sqrt(m.ks);
@@ -78,6 +63,12 @@ AffineDamping affine_damping(const System& s) {
     if (!pl.active(c)) continue;
     const Vec3 l = p.x[pl.p2[c]] + s.cell.image_shift(pl.image[c]) - p.x[pl.p1[c]];
     const Vec3 n = l.normalized();
+    k.normal += m.kn * l.cwiseProduct(n).cwiseAbs2();
+    // A shear dgamma moves the ends apart by dgamma l_z along x: dF_n = k_n dgamma l_z n_x,
+    // whose x part k_n dgamma l_z n_x^2 on the branch's l_z adds k_n (l_z n_x)^2 dgamma to
+    // V sigma_xz.
+    k.shear_zx += m.kn * (l.z() * n.x()) * (l.z() * n.x());
+    if (!damped) continue;
     const double sqrt_mass = pl.constants.sqrt_effective_mass[c];
     const double cn = normal * sqrt_mass, cs = shear * sqrt_mass;
     for (int j = 0; j < 4; ++j) {
@@ -90,12 +81,29 @@ AffineDamping affine_damping(const System& s) {
       const double vn = n.dot(v);
       const Vec3 f = cn * vn * n + cs * (v - vn * n);
       // The force resists the motion: compression-positive stress falls as the rate rises.
-      for (int i = 0; i < 3; ++i) d.response(i, j) -= f[i] * l[i];
-      d.response(3, j) -= 0.5 * (f.x() * l.z() + f.z() * l.x());
+      for (int i = 0; i < 3; ++i) d(i, j) -= f[i] * l[i];
+      d(3, j) -= 0.5 * (f.x() * l.z() + f.z() * l.x());
     }
   }
-  d.response /= s.volume();
-  return d;
+  const double v = s.volume();
+  k.normal /= v;
+  k.shear_zx /= v;
+  d /= v;
+  return r;
+}
+
+}  // namespace
+
+AffineStiffness affine_stiffness(const System& s) {
+  return response_of(s, false).stiffness;
+}
+
+AffineDamping affine_damping(const System& s) {
+  return response_of(s, true).damping;
+}
+
+AffineResponse affine_response(const System& s) {
+  return response_of(s, true);
 }
 
 }  // namespace dem

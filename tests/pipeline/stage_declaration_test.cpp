@@ -32,7 +32,7 @@ TEST(StageDeclaration, EveryStageIsDeclaredOnceWithItsArgumentsTypedAndItsUses) 
 
 TEST(StageDeclaration, ReplayWordsGiveEachRecordedArgumentBackExactly) {
   const StageDeclaration& shear = stage_declaration("dem-shear");
-  // 17 significant digits: the double read back is the one recorded.
+  // The double read back is the one recorded.
   const double strain = -0.1 / 3.0;
   const std::vector<std::string> words = replay_words(shear, {{"to_strain", strain}});
   ASSERT_EQ(words.size(), 1u);

@@ -50,4 +50,11 @@ struct AffineDamping {
 };
 AffineDamping affine_damping(const System& s);
 
+// Both in one pass over the contacts, as a stress servo reads them at every control step.
+struct AffineResponse {
+  AffineStiffness stiffness;
+  AffineDamping damping;
+};
+AffineResponse affine_response(const System& s);
+
 }  // namespace dem

@@ -1,11 +1,18 @@
 #include "dem/pipeline/runtime/carried_state.hpp"
 
+#include <algorithm>
+#include <array>
 #include <stdexcept>
+#include <string_view>
 
 namespace dem::pipeline {
 namespace {
 
 using nlohmann::json;
+
+// The keys of the record's fields; every other key is carried in `other`.
+constexpr std::array<std::string_view, 6> known_keys = {
+    "strain_reference_m", "p0", "void_ratio", "residual_strain", "recorded_pressures", "dt_basis"};
 
 std::optional<double> number_of(const json& object, const char* key, const std::string& where) {
   if (!object.contains(key)) return std::nullopt;
@@ -39,8 +46,7 @@ CarriedState carried_state_from(const json& controller, const std::string& where
     s.dt_basis = StepBasis{*factor, *scaling};
   }
   for (const auto& [key, value] : controller.items())
-    if (key != "strain_reference_m" && key != "p0" && key != "void_ratio" &&
-        key != "residual_strain" && key != "recorded_pressures" && key != "dt_basis")
+    if (std::find(known_keys.begin(), known_keys.end(), key) == known_keys.end())
       s.other[key] = value;
   return s;
 }

@@ -259,14 +259,7 @@ void prepare_run(StageRun& run, const StageDeclaration& d, const StagePaths& pat
       throw std::invalid_argument(paths.in +
                                   " is the diagnostic state of a failed stage (see its last "
                                   "provenance event), not a result: inspect it with dem-inspect");
-    bool ok = d.input_kinds.empty();
-    for (const auto& k : d.input_kinds) ok = ok || k == kind;
-    if (!ok) {
-      std::string list;
-      for (const auto& k : d.input_kinds) list += (list.empty() ? "" : ", ") + k;
-      throw std::invalid_argument(paths.in + " holds a '" + kind + "' state; " + d.executable +
-                                  " needs one of: " + list);
-    }
+    check_input_kind(d, kind, paths.in);
     event["input_state_hash"] = run.input->state_hash;
     run.system = run.input->system;
     run.extras = run.input->extras;

@@ -2,8 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <sstream>
 #include <stdexcept>
+
+#include "dem/pipeline/formats/number_text.hpp"
 
 namespace dem::pipeline {
 namespace {
@@ -15,12 +16,6 @@ std::string listed(const std::vector<std::string>& items, const std::string& las
     out += items[k];
   }
   return out;
-}
-
-std::string number_text(double value) {
-  std::ostringstream text;
-  text << value;
-  return text.str();
 }
 
 }  // namespace
@@ -87,6 +82,15 @@ nlohmann::json DeclaredOptions::recorded() const {
   return out;
 }
 
+void check_input_kind(const StageDeclaration& stage, const std::string& kind,
+                      const std::string& input_path) {
+  if (stage.input_kinds.empty() || std::find(stage.input_kinds.begin(), stage.input_kinds.end(),
+                                             kind) != stage.input_kinds.end())
+    return;
+  throw std::invalid_argument(input_path + " holds a '" + kind + "' state; " + stage.executable +
+                              " needs one of: " + listed(stage.input_kinds, ", "));
+}
+
 void check_declared_arguments(const StageDeclaration& stage, const nlohmann::json& arguments,
                               const std::string& input_kind) {
   if (!stage.one_of.empty()) {
@@ -108,10 +112,10 @@ void check_declared_arguments(const StageDeclaration& stage, const nlohmann::jso
         std::string range = "a finite number";
         if (a.minimum_exclusive || a.maximum)
           range = "in " +
-                  (a.minimum_exclusive ? "(" + number_text(*a.minimum_exclusive) : "(-inf") + ", " +
-                  (a.maximum ? number_text(*a.maximum) + "]" : "inf)");
+                  (a.minimum_exclusive ? "(" + format_number(*a.minimum_exclusive) : "(-inf") +
+                  ", " + (a.maximum ? format_number(*a.maximum) + "]" : "inf)");
         throw std::invalid_argument(a.flag + " must be " + range + " [" + a.unit + "], got " +
-                                    number_text(value));
+                                    format_number(value));
       }
     }
     if (!a.input_kinds.empty() && !input_kind.empty() &&

@@ -1,7 +1,8 @@
 #include "dem/pipeline/runtime/stage_declaration.hpp"
 
+#include "dem/pipeline/formats/number_text.hpp"
+
 #include <cmath>
-#include <cstdio>
 #include <stdexcept>
 
 namespace dem::pipeline {
@@ -101,12 +102,6 @@ std::vector<StageDeclaration> parse_declarations() {
   return stages;
 }
 
-std::string real_text(double value) {
-  char text[40];
-  std::snprintf(text, sizeof text, "%.17g", value);
-  return text;
-}
-
 }  // namespace
 
 const StageArgument* StageDeclaration::argument(std::string_view key) const {
@@ -147,7 +142,7 @@ std::vector<std::string> replay_words(const StageDeclaration& stage,
     switch (a->type) {
       case ArgumentType::real:
         fits = value.is_number() && std::isfinite(value.get<double>());
-        if (fits) text = real_text(value.get<double>());
+        if (fits) text = format_number(value.get<double>());
         break;
       case ArgumentType::count:
         fits = value.is_number_unsigned();

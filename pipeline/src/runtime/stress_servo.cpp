@@ -12,9 +12,10 @@ ServoReading servo_control_step(dem::System& s, const LoadingLoop& loop, double 
   ServoReading reading;
   reading.stress = stress_state(s);
   const double max_rate = std::min(max_rate_config, loop.quasi_static_rate(reading.stress.p));
-  const dem::AffineStiffness stiffness = dem::affine_stiffness(s);
+  const dem::AffineResponse response = dem::affine_response(s);
+  const dem::AffineStiffness& stiffness = response.stiffness;
   const double stiffness_floor = 1e3 * target;
-  const Eigen::Matrix4d viscous = dem::affine_damping(s).response;
+  const Eigen::Matrix4d& viscous = response.damping.response;
   const int controlled = zero_shear ? 4 : 3;
   // The gain of axis a, held where its dashpots' loop gain would pass the bound.
   const auto axis_gain = [&](int a, double axis_stiffness) {

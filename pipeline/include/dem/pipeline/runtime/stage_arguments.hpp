@@ -34,6 +34,10 @@ class DeclaredOptions {
 // declaration: a one_of group not given exactly once, a real that is not finite or is out of
 // its range, an argument whose input kinds exclude `input_kind` (the kind of the input
 // checkpoint; empty for a stage without one).
+// Throws std::invalid_argument naming the file where the input's `kind` is none of the stage's.
+void check_input_kind(const StageDeclaration& stage, const std::string& kind,
+                      const std::string& input_path);
+
 void check_declared_arguments(const StageDeclaration& stage, const nlohmann::json& arguments,
                               const std::string& input_kind);
 

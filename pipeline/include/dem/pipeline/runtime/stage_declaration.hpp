@@ -58,8 +58,8 @@ const StageDeclaration& stage_declaration(std::string_view executable);
 std::string_view stage_declarations_text();
 
 // The command-line words that give a stage the recorded `arguments` again ("--flag=value", so
-// that a negative strain or a "-" direction is not read as an option; reals with 17 significant
-// digits, which read back as the same double). Throws std::invalid_argument naming an argument
+// that a negative strain or a "-" direction is not read as an option; reals as the shortest text
+// that reads back as the same double). Throws std::invalid_argument naming an argument
 // that the stage does not declare or whose value has the wrong type.
 std::vector<std::string> replay_words(const StageDeclaration& stage,
                                       const nlohmann::json& arguments);
