@@ -19,11 +19,11 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.append(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "pipeline", "make"))
+import dag_checkpoints  # noqa: E402
 import density_range  # noqa: E402
 import tables as tb  # noqa: E402
 
-# Checkpoints of the full study (design.md), in DAG order; branch names come from the run.
-CORE_STATES = ["specimen", "consolidated", "mono_cons_pos", "mono_cons_neg", "a"]
 PAPER_BRANCHES = ["b", "c", "d", "e"]
 PAPER_RESIDUAL_PERCENT = {"a": -5.1, "b": -3.0, "c": -2.0, "d": -1.0, "e": 2.8}
 PAPER_ANISOTROPY = {
@@ -821,9 +821,8 @@ def main():
     present = set(tables.states())
     residual_states = tables.residual_states()
     branches = [s for s in residual_states if s != "a"] or PAPER_BRANCHES
-    expected = CORE_STATES + branches + [f"{p}_{s}" for s in ["a"] + branches
-                                         for p in ("recon",)] + \
-        [f"mono_{s}_{d}" for s in ["a"] + branches for d in ("pos", "neg")]
+    # The checkpoints of the study's DAG; the branch names come from the run.
+    expected = dag_checkpoints.checkpoints(branches)
     missing = [s for s in expected if s not in present]
 
     w(f"# Report: experiment `{experiment}`")

@@ -30,12 +30,8 @@ $(R)/dag.mk: $(CONFIG) pipeline/make/experiment_stamps.py FORCE
 	@$(PYTHON) pipeline/make/experiment_stamps.py $(CONFIG) $(R) $(SEED) $(foreach s,$(SETS),--set '$(s)')
 -include $(R)/dag.mk
 
-STATES := a $(BRANCHES)
-# Listed critical path first: make -j starts the buildable targets in this order, so the
-# serial chain a -> b -> ... -> e never waits behind the branches that can run beside it.
-CHECKPOINTS := $(R)/specimen.h5 $(R)/consolidated.h5 $(foreach s,$(STATES),$(R)/$(s).h5) \
-  $(foreach s,$(STATES),$(R)/recon_$(s).h5 $(R)/mono_$(s)_pos.h5 $(R)/mono_$(s)_neg.h5) \
-  $(R)/mono_cons_pos.h5 $(R)/mono_cons_neg.h5
+# Critical path first (pipeline/make/dag_checkpoints.py, which the report reads too).
+CHECKPOINTS := $(foreach c,$(CHECKPOINT_NAMES),$(R)/$(c).h5)
 
 .PHONY: experiment FORCE
 experiment: $(CHECKPOINTS)

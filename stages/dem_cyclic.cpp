@@ -61,128 +61,205 @@ void finish_cyclic(StageRun& run, LoadingLoop& loop, const ShearRateControl& rat
   run.summary = std::move(summary);
 }
 
-void stress_controlled(StageRun& run, const CyclicStart& start) {
+// What a control does at a check: go on, reverse the shear, or stop the stage.
+enum class Turn { go_on, reverse, stop };
+
+// One mode of the stage: when it looks at the specimen, and what it does with what it sees.
+// The loop both modes share (run_cycles) drives the boundary, finds initial liquefaction,
+// records and makes each reversal, samples and ends the stage.
+class CyclicControl {
+ public:
+  virtual ~CyclicControl() = default;
+  // Whether to look at the stress this step.
+  virtual bool check_due(uint64_t steps, double gamma, int direction) const = 0;
+  // What the mode keeps of every check, before anything is decided.
+  virtual void observe(double time, double gamma, const StressState& st) = 0;
+  virtual Turn decide(const StressState& st, double gamma, int direction,
+                      int64_t liquefaction_cycle) = 0;
+  // At a reversal from `direction`: the mode's own fields of its record and its counts.
+  // Returns true where the stage ends at this reversal instead of turning.
+  virtual bool on_reversal(nlohmann::json& record, const StressState& st, double gamma,
+                           int direction, int64_t liquefaction_cycle) = 0;
+  // Whether the path since the last sample is worth a sample of its own.
+  virtual bool sample_due(const LoadingLoop& loop, const StressState& st, double gamma) const = 0;
+  virtual void report(LoadingLoop& loop, uint64_t steps, double gamma, const StressState& st,
+                      int64_t half_cycles) const = 0;
+};
+
+// What the shared loop records, for the summary.
+struct CycleRecord {
+  int64_t half_cycles = 0;
+  int64_t liquefaction_cycle = -1;  // first half-cycle with p' < 0.05 p'0
+  nlohmann::json reversals = nlohmann::json::array();
+  bool stopped_at_liquefaction = false;
+};
+
+// The shear at the rate of `rate`, reversed and ended as `control` says, until it stops.
+CycleRecord run_cycles(StageRun& run, LoadingLoop& loop, const CyclicSettings& set, double p0,
+                       CyclicControl& control) {
   System& s = run.system;
-  const CyclicSettings& set = start.section;
-  const double p0 = start.p0;
-  // The residual-strain end runs until [a] is reached, up to its own cycle limit.
-  const int64_t cycles = set.end_on_residual_strain ? set.max_cycles : set.cycles;
   const ShearRateControl& rate = set.rate;
-  const double csr = set.csr;
-  const double max_strain = set.max_strain;
-  const int64_t samples_per_cycle = set.samples_per_cycle;
-  const double amplitude = csr * p0;
-  // A cycle's path is 4 amplitudes of tau while the specimen is stiff, up to 4 max_strain of
-  // gamma once it flows: a sample per share of either resolves both (paper Figs. 3-6). The
-  // shares are a third of the path per samples_per_cycle, not a quarter, so that the checks
-  // every 10 steps, which overshoot a share, still leave at least samples_per_cycle.
-  const double tau_per_sample =
-      samples_per_cycle > 0 ? 3 * amplitude / samples_per_cycle : HUGE_VAL;
-  const double strain_per_sample =
-      samples_per_cycle > 0 ? 3 * max_strain / samples_per_cycle : HUGE_VAL;
-  LoadingLoop loop(run, start.numerics, "cyclic", start.strain_reference_m);
   // The inertial mode's target is checked against the limit with the configuration.
   if (!rate.inertial) loop.check_quasi_static(rate.max_rate_per_s, "cyclic.strain_rate");
-
-  int direction = +1;     // first loading towards positive gamma
-  int64_t completed = 0;  // full cycles: +amp, -amp, back to loading positive
-  bool unloading_to_zero = false;
-  int64_t liquefaction_cycle = -1;  // first half-cycle with p' < 0.05 p'0
-  double gamma_min = 0, gamma_max = 0;
-  int64_t half_cycles = 0;
-  nlohmann::json reversals = nlohmann::json::array();
-  int64_t strain_limited = 0;  // half-cycles ended by cyclic.max_strain
-  bool stopped_at_strain_limit = false;
-  bool stopped_at_liquefaction = false;
-  // The residual-strain end: armed by a reversal at -tau_amp after initial liquefaction, it
-  // reads the strain where tau next returns to 0.
-  bool watching_zero = false;
-  std::string end = set.end_on_residual_strain ? "max_cycles" : "cycles";
+  CycleRecord record;
+  int direction = +1;  // first loading towards positive gamma
   // The inertial mode sets its first rate from the first sample, after the first forces.
   if (!rate.inertial)
     set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate.max_rate_per_s}, true);
   bool done = false;
+  auto stop = [&] {
+    set_rates(s, BoundaryRates{}, true);
+    done = true;
+  };
   while (!done) {
     loop.compute_forces();
     loop.adapt_shear_rate(rate, direction);
-    if (loop.steps() % check_interval == 0) {
+    const double gamma = loop.strain();
+    if (control.check_due(loop.steps(), gamma, direction)) {
       const StressState st = stress_state(s);
-      const double gamma = loop.strain();
-      gamma_min = std::min(gamma_min, gamma);
-      gamma_max = std::max(gamma_max, gamma);
-      if (liquefaction_cycle < 0 && st.p < 0.05 * p0) liquefaction_cycle = half_cycles;
-      // A liquefied specimen may flow far before tau recovers: like the double-amplitude limit
-      // of a laboratory test, cyclic.max_strain ends a half-cycle as the amplitude would.
-      const bool strain_limit = gamma * direction >= max_strain;
-      if (set.stop_at_liquefaction && liquefaction_cycle >= 0) {
+      control.observe(s.time, gamma, st);
+      if (record.liquefaction_cycle < 0 && st.p < 0.05 * p0)
+        record.liquefaction_cycle = record.half_cycles;
+      if (set.stop_at_liquefaction && record.liquefaction_cycle >= 0) {
         // Where a study needs only the cycles to liquefaction, the rest would be wasted time.
-        stopped_at_liquefaction = true;
-        end = "liquefaction";
+        record.stopped_at_liquefaction = true;
         loop.sample();
-        set_rates(s, BoundaryRates{}, true);
-        done = true;
-      } else if (watching_zero && st.tau >= 0.0) {
-        watching_zero = false;
-        if (gamma <= set.end_strain) {
-          end = "residual_strain";
-          loop.sample();
-          set_rates(s, BoundaryRates{}, true);
-          done = true;
+        stop();
+      } else {
+        switch (control.decide(st, gamma, direction, record.liquefaction_cycle)) {
+          case Turn::go_on:
+            break;
+          case Turn::stop:
+            loop.sample();
+            stop();
+            break;
+          case Turn::reverse: {
+            ++record.half_cycles;
+            nlohmann::json reversal = {
+                {"step", s.step}, {"strain", gamma}, {"tau", st.tau}, {"p", st.p}};
+            const bool ends =
+                control.on_reversal(reversal, st, gamma, direction, record.liquefaction_cycle);
+            record.reversals.push_back(std::move(reversal));
+            loop.sample();
+            if (ends) {
+              stop();
+            } else {
+              direction = -direction;
+              const double new_rate = loop.controlled_shear_rate(rate, loop.last().p);
+              set_rates(s, BoundaryRates{Vec3::Zero(), direction * new_rate}, true);
+            }
+            break;
+          }
         }
-      } else if (unloading_to_zero) {
-        if (st.tau >= 0.0 || strain_limit) {
-          if (strain_limit) stopped_at_strain_limit = true;
-          loop.sample();
-          set_rates(s, BoundaryRates{}, true);
-          done = true;
-        }
-      } else if (direction * st.tau >= amplitude || strain_limit) {
-        // A reversal from negative loading completes a cycle.
-        if (direction < 0) ++completed;
-        ++half_cycles;
-        strain_limited += strain_limit;
-        reversals.push_back({{"step", s.step},
-                             {"strain", gamma},
-                             {"tau", st.tau},
-                             {"p", st.p},
-                             {"strain_limited", strain_limit}});
-        loop.sample();
-        watching_zero =
-            set.end_on_residual_strain && direction < 0 && !strain_limit && liquefaction_cycle >= 0;
-        direction = -direction;
-        if (completed >= cycles) unloading_to_zero = true;
-        const double new_rate = loop.controlled_shear_rate(rate, loop.last().p);
-        set_rates(s, BoundaryRates{Vec3::Zero(), direction * new_rate}, true);
       }
       // Sampling measures and never changes the state, so the extra samples keep every bit;
       // a step that reversed or stopped has its sample already.
-      if (!loop.sampled_this_step() &&
-          (std::abs(st.tau - loop.last().tau) >= tau_per_sample ||
-           std::abs(gamma - loop.last_sample_strain()) >= strain_per_sample))
-        loop.sample();
-      report_progress(loop, (completed + 0.5 * (half_cycles % 2)) / double(cycles), completed,
-                      cycles, gamma, st, 3);
+      if (!loop.sampled_this_step() && control.sample_due(loop, st, gamma)) loop.sample();
+      control.report(loop, loop.steps(), gamma, st, record.half_cycles);
     }
     loop.advance();
   }
-  if (end == "max_cycles")
-    std::fprintf(stderr,
-                 "[cyclic] warning: cyclic.end 'residual_strain': no tau = 0 after a reversal at "
-                 "-tau_amp reached gamma <= cyclic.end_strain = %g within cyclic.max_cycles = "
-                 "%lld cycles; the stage ended at tau = 0 after them (summary end 'max_cycles')\n",
-                 set.end_strain, static_cast<long long>(cycles));
-  nlohmann::json summary = {{"control", "stress"},
-                            {"end", end},
-                            {"cycles", completed},
-                            {"half_cycles_to_initial_liquefaction", liquefaction_cycle},
-                            {"double_amplitude_strain", gamma_max - gamma_min},
-                            {"reversals", reversals},
-                            {"strain_limited_half_cycles", strain_limited},
-                            {"final_unloading_stopped_at_strain_limit", stopped_at_strain_limit},
-                            {"stopped_at_liquefaction", stopped_at_liquefaction}};
-  if (set.end_on_residual_strain) summary["end_strain_target"] = set.end_strain;
-  finish_cyclic(run, loop, rate, std::move(summary));
+  return record;
 }
+
+// The stress mode: reversals at +-CSR p'0 or at +-cyclic.max_strain, the last unloading to
+// tau = 0 after the cycles (or, with the residual-strain end, at the first tau = 0 after a
+// reversal at -tau_amp past initial liquefaction with gamma at or beyond cyclic.end_strain).
+class StressControl final : public CyclicControl {
+ public:
+  StressControl(const CyclicSettings& set, double p0)
+      : set_(set),
+        cycles_(set.end_on_residual_strain ? set.max_cycles : set.cycles),
+        amplitude_(set.csr * p0),
+        // A cycle's path is 4 amplitudes of tau while the specimen is stiff, up to 4
+        // max_strain of gamma once it flows: a sample per share of either resolves both (paper
+        // Figs. 3-6). The shares are a third of the path per samples_per_cycle, not a quarter,
+        // so that the checks every 10 steps, which overshoot a share, still leave at least
+        // samples_per_cycle.
+        tau_per_sample_(set.samples_per_cycle > 0 ? 3 * amplitude_ / set.samples_per_cycle
+                                                  : HUGE_VAL),
+        strain_per_sample_(set.samples_per_cycle > 0 ? 3 * set.max_strain / set.samples_per_cycle
+                                                     : HUGE_VAL),
+        end_(set.end_on_residual_strain ? "max_cycles" : "cycles") {}
+
+  bool check_due(uint64_t steps, double, int) const override { return steps % check_interval == 0; }
+  void observe(double, double gamma, const StressState&) override {
+    gamma_min_ = std::min(gamma_min_, gamma);
+    gamma_max_ = std::max(gamma_max_, gamma);
+  }
+  Turn decide(const StressState& st, double gamma, int direction, int64_t) override {
+    // A liquefied specimen may flow far before tau recovers: like the double-amplitude limit
+    // of a laboratory test, cyclic.max_strain ends a half-cycle as the amplitude would.
+    strain_limit_ = gamma * direction >= set_.max_strain;
+    if (watching_zero_ && st.tau >= 0.0) {
+      watching_zero_ = false;
+      if (gamma > set_.end_strain) return Turn::go_on;
+      end_ = "residual_strain";
+      return Turn::stop;
+    }
+    if (unloading_to_zero_) {
+      if (!(st.tau >= 0.0 || strain_limit_)) return Turn::go_on;
+      if (strain_limit_) stopped_at_strain_limit_ = true;
+      return Turn::stop;
+    }
+    return direction * st.tau >= amplitude_ || strain_limit_ ? Turn::reverse : Turn::go_on;
+  }
+  bool on_reversal(nlohmann::json& record, const StressState&, double, int direction,
+                   int64_t liquefaction_cycle) override {
+    // A reversal from negative loading completes a cycle.
+    if (direction < 0) ++completed_;
+    strain_limited_ += strain_limit_;
+    record["strain_limited"] = strain_limit_;
+    // The residual-strain end: armed by a reversal at -tau_amp after initial liquefaction, it
+    // reads the strain where tau next returns to 0.
+    watching_zero_ =
+        set_.end_on_residual_strain && direction < 0 && !strain_limit_ && liquefaction_cycle >= 0;
+    if (completed_ >= cycles_) unloading_to_zero_ = true;
+    return false;
+  }
+  bool sample_due(const LoadingLoop& loop, const StressState& st, double gamma) const override {
+    return std::abs(st.tau - loop.last().tau) >= tau_per_sample_ ||
+           std::abs(gamma - loop.last_sample_strain()) >= strain_per_sample_;
+  }
+  void report(LoadingLoop& loop, uint64_t, double gamma, const StressState& st,
+              int64_t half_cycles) const override {
+    report_progress(loop, (completed_ + 0.5 * (half_cycles % 2)) / double(cycles_), completed_,
+                    cycles_, gamma, st, 3);
+  }
+
+  nlohmann::json summary(const CycleRecord& record) const {
+    if (end_ == "max_cycles" && !record.stopped_at_liquefaction)
+      std::fprintf(stderr,
+                   "[cyclic] warning: cyclic.end 'residual_strain': no tau = 0 after a reversal at "
+                   "-tau_amp reached gamma <= cyclic.end_strain = %g within cyclic.max_cycles = "
+                   "%lld cycles; the stage ended at tau = 0 after them (summary end "
+                   "'max_cycles')\n",
+                   set_.end_strain, static_cast<long long>(cycles_));
+    nlohmann::json summary = {
+        {"control", "stress"},
+        {"end", record.stopped_at_liquefaction ? std::string("liquefaction") : end_},
+        {"cycles", completed_},
+        {"half_cycles_to_initial_liquefaction", record.liquefaction_cycle},
+        {"double_amplitude_strain", gamma_max_ - gamma_min_},
+        {"reversals", record.reversals},
+        {"strain_limited_half_cycles", strain_limited_},
+        {"final_unloading_stopped_at_strain_limit", stopped_at_strain_limit_},
+        {"stopped_at_liquefaction", record.stopped_at_liquefaction}};
+    if (set_.end_on_residual_strain) summary["end_strain_target"] = set_.end_strain;
+    return summary;
+  }
+
+ private:
+  const CyclicSettings& set_;
+  const int64_t cycles_;  // the residual-strain end runs up to its own cycle limit
+  const double amplitude_, tau_per_sample_, strain_per_sample_;
+  std::string end_;
+  int64_t completed_ = 0;       // full cycles: +amp, -amp, back to loading positive
+  int64_t strain_limited_ = 0;  // half-cycles ended by cyclic.max_strain
+  double gamma_min_ = 0, gamma_max_ = 0;
+  bool strain_limit_ = false;  // at the last check
+  bool unloading_to_zero_ = false, watching_zero_ = false, stopped_at_strain_limit_ = false;
+};
 
 nlohmann::json loop_record(int64_t cycle, const LoopMeasures& m, double p, double p0) {
   return {{"cycle", cycle},
@@ -200,99 +277,94 @@ nlohmann::json loop_record(int64_t cycle, const LoopMeasures& m, double p, doubl
           {"loop_points", m.points}};
 }
 
-void strain_controlled(StageRun& run, const CyclicStart& start) {
-  System& s = run.system;
-  const CyclicSettings& set = start.section;
-  const double p0 = start.p0;
-  const int64_t cycles = set.cycles;
-  const ShearRateControl& rate = set.rate;
-  const double amplitude = set.strain_amplitude;
-  // A cycle's path is 4 amplitudes of gamma; a third of it per share, as in the stress mode.
-  const double strain_per_sample =
-      set.samples_per_cycle > 0 ? 3 * amplitude / set.samples_per_cycle : HUGE_VAL;
-  LoadingLoop loop(run, start.numerics, "cyclic", start.strain_reference_m);
-  if (!rate.inertial) loop.check_quasi_static(rate.max_rate_per_s, "cyclic.strain_rate");
-  const double center = loop.strain();
+// The strain mode: reversals at +-cyclic.strain_amplitude about the start strain, each loop
+// after the first quarter measured, the stage ending at +gamma_a after the cycles.
+class StrainControl final : public CyclicControl {
+ public:
+  StrainControl(const CyclicSettings& set, double p0, double center)
+      : cycles_(set.cycles),
+        amplitude_(set.strain_amplitude),
+        p0_(p0),
+        center_(center),
+        // A cycle's path is 4 amplitudes of gamma; a third of it per share, as in the stress
+        // mode.
+        strain_per_sample_(set.samples_per_cycle > 0 ? 3 * amplitude_ / set.samples_per_cycle
+                                                     : HUGE_VAL) {}
 
-  int direction = +1;
-  int64_t completed = 0;
-  int64_t half_cycles = 0;
-  int64_t liquefaction_cycle = -1;
-  bool in_cycles = false;  // past the first quarter, the virgin loading to +gamma_a
-  HysteresisLoop hysteresis;
-  nlohmann::json loops = nlohmann::json::array();
-  nlohmann::json reversals = nlohmann::json::array();
-  bool stopped_at_liquefaction = false;
-  if (!rate.inertial)
-    set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate.max_rate_per_s}, true);
-  bool done = false;
-  while (!done) {
-    loop.compute_forces();
-    loop.adapt_shear_rate(rate, direction);
-    const double gamma = loop.strain();
-    // The strain is checked every step, so that each loop turns at the amplitude itself
-    // (within one step's strain increment) however small the amplitude is.
-    const bool reverse = direction * (gamma - center) >= amplitude;
-    if (reverse || loop.steps() % check_interval == 0) {
-      const StressState st = stress_state(s);
-      if (in_cycles) hysteresis.add(s.time, gamma, st.tau);
-      if (liquefaction_cycle < 0 && st.p < 0.05 * p0) liquefaction_cycle = half_cycles;
-      if (set.stop_at_liquefaction && liquefaction_cycle >= 0) {
-        stopped_at_liquefaction = true;
-        loop.sample();
-        set_rates(s, BoundaryRates{}, true);
-        done = true;
-      } else if (reverse) {
-        ++half_cycles;
-        reversals.push_back({{"step", s.step}, {"strain", gamma}, {"tau", st.tau}, {"p", st.p}});
-        loop.sample();
-        if (direction > 0) {
-          if (in_cycles) {
-            loops.push_back(loop_record(completed + 1, hysteresis.close(), st.p, p0));
-            ++completed;
-          } else {
-            in_cycles = true;
-            hysteresis.add(s.time, gamma, st.tau);
-          }
-        }
-        if (completed >= cycles) {
-          set_rates(s, BoundaryRates{}, true);
-          done = true;
-        } else {
-          direction = -direction;
-          const double new_rate = loop.controlled_shear_rate(rate, loop.last().p);
-          set_rates(s, BoundaryRates{Vec3::Zero(), direction * new_rate}, true);
-        }
-      }
-      if (!loop.sampled_this_step() &&
-          std::abs(gamma - loop.last_sample_strain()) >= strain_per_sample)
-        loop.sample();
-      if (loop.steps() % check_interval == 0) {
-        // Quarter, then half-cycles of a half each: the fraction of the path done.
-        const double path = in_cycles ? 0.25 + 0.5 * (half_cycles - 1) : 0.0;
-        report_progress(loop, std::min(1.0, path / (2.0 * cycles + 0.25)), completed, cycles, gamma,
-                        st, 4);
+  // The strain is checked every step, so that each loop turns at the amplitude itself
+  // (within one step's strain increment) however small the amplitude is.
+  bool check_due(uint64_t steps, double gamma, int direction) const override {
+    return reaches_amplitude(gamma, direction) || steps % check_interval == 0;
+  }
+  void observe(double time, double gamma, const StressState& st) override {
+    time_ = time;
+    if (in_cycles_) hysteresis_.add(time, gamma, st.tau);
+  }
+  Turn decide(const StressState&, double gamma, int direction, int64_t) override {
+    return reaches_amplitude(gamma, direction) ? Turn::reverse : Turn::go_on;
+  }
+  bool on_reversal(nlohmann::json&, const StressState& st, double gamma, int direction,
+                   int64_t) override {
+    if (direction > 0) {
+      if (in_cycles_) {
+        loops_.push_back(loop_record(completed_ + 1, hysteresis_.close(), st.p, p0_));
+        ++completed_;
+      } else {
+        in_cycles_ = true;
+        hysteresis_.add(time_, gamma, st.tau);
       }
     }
-    loop.advance();
+    return completed_ >= cycles_;
   }
-  finish_cyclic(run, loop, rate,
-                {{"control", "strain"},
-                 {"strain_amplitude", amplitude},
-                 {"cycles", completed},
-                 {"loops", loops},
-                 {"half_cycles_to_initial_liquefaction", liquefaction_cycle},
-                 {"reversals", reversals},
-                 {"stopped_at_liquefaction", stopped_at_liquefaction}});
-}
+  bool sample_due(const LoadingLoop& loop, const StressState&, double gamma) const override {
+    return std::abs(gamma - loop.last_sample_strain()) >= strain_per_sample_;
+  }
+  void report(LoadingLoop& loop, uint64_t steps, double gamma, const StressState& st,
+              int64_t half_cycles) const override {
+    if (steps % check_interval != 0) return;
+    // Quarter, then half-cycles of a half each: the fraction of the path done.
+    const double path = in_cycles_ ? 0.25 + 0.5 * (half_cycles - 1) : 0.0;
+    report_progress(loop, std::min(1.0, path / (2.0 * cycles_ + 0.25)), completed_, cycles_, gamma,
+                    st, 4);
+  }
+
+  nlohmann::json summary(const CycleRecord& record) const {
+    return {{"control", "strain"},
+            {"strain_amplitude", amplitude_},
+            {"cycles", completed_},
+            {"loops", loops_},
+            {"half_cycles_to_initial_liquefaction", record.liquefaction_cycle},
+            {"reversals", record.reversals},
+            {"stopped_at_liquefaction", record.stopped_at_liquefaction}};
+  }
+
+ private:
+  bool reaches_amplitude(double gamma, int direction) const {
+    return direction * (gamma - center_) >= amplitude_;
+  }
+  const int64_t cycles_;
+  const double amplitude_, p0_, center_, strain_per_sample_;
+  int64_t completed_ = 0;
+  bool in_cycles_ = false;  // past the first quarter, the virgin loading to +gamma_a
+  double time_ = 0.0;       // s, at the last check
+  HysteresisLoop hysteresis_;
+  nlohmann::json loops_ = nlohmann::json::array();
+};
 
 void cyclic(StageRun& run) {
   apply_numerics(run);
   const CyclicStart start = read_start(run);
-  if (start.section.strain_control)
-    strain_controlled(run, start);
-  else
-    stress_controlled(run, start);
+  const CyclicSettings& set = start.section;
+  LoadingLoop loop(run, start.numerics, "cyclic", start.strain_reference_m);
+  nlohmann::json summary;
+  if (set.strain_control) {
+    StrainControl control(set, start.p0, loop.strain());
+    summary = control.summary(run_cycles(run, loop, set, start.p0, control));
+  } else {
+    StressControl control(set, start.p0);
+    summary = control.summary(run_cycles(run, loop, set, start.p0, control));
+  }
+  finish_cyclic(run, loop, set.rate, std::move(summary));
 }
 
 }  // namespace

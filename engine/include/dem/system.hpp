@@ -18,6 +18,12 @@ namespace dem {
 
 struct PairEnergySum;
 
+// A particle's force or torque sum padded to four doubles, so that a pair adds onto it with one
+// vector operation (component by component, the same additions as on a Vec3).
+struct alignas(32) PaddedSum {
+  double v[4];
+};
+
 struct NumericsSettings {
   double dt = 0.0;          // s, time step (see critical_time_step)
   double skin = 0.0;        // m, Verlet skin added to the contact distance
@@ -108,12 +114,8 @@ class System {
 
  private:
   double largest_radius = 0.0;  // m, over all particles: derived, set with the list
-  // Force (N) and torque (N m) sums of each particle's inner pairs, padded to four doubles so
-  // that a pair adds onto a particle with one vector operation per sum (component by
-  // component, the same additions as on a Vec3); copied into the particles after each step.
-  struct alignas(32) PaddedSum {
-    double v[4];
-  };
+  // Force (N) and torque (N m) sums of each particle's inner pairs (PaddedSum); copied into
+  // the particles after each step.
   std::vector<PaddedSum> inner_force, inner_torque;
   // The energy ledger's dashpot heat (track_energy, a damped law): the dashpots' part of the
   // inner sums and of the crossing pairs' shares, and per particle the rate at which their
@@ -166,8 +168,18 @@ class System {
   void plan_thread_shares(int threads);
   // Thread `thread`'s share: the plan's, or the even one where the team is not as planned.
   ThreadShare share_of(int thread, int threads) const;
+  // Sizes the force loop's scratch for `items` blocks and chunks of crossing pairs, and the
+  // dashpot shares where the ledger of a damped law books them.
+  void prepare_force_scratch(uint32_t items, bool ledger_dashpots);
+  // Whether block or chunk `item` is evaluated sparse this step.
+  bool sweeps_sparse(uint32_t item, uint32_t pairs_in_item) const;
   template <bool Track, class Law>
   void compute_forces_with(const Law& law);
+  // The ledger's terms of a step: the pairs' heat and work, added in item order; the
+  // dashpots' centred-velocity correction; the walls' forces and the work they take.
+  void book_pair_energy(const std::vector<PairEnergySum>& item_energy);
+  void book_dashpot_power_change();
+  void sum_wall_loads(bool track_energy);
   template <bool Track, bool Inner, class Law>
   uint32_t evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEnergySum& sum,
                           bool sparse);
