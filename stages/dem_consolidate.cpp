@@ -25,14 +25,6 @@ void consolidate(StageRun& run) {
   const ServoSettings servo = servo_settings(run.config, sec);
   require_reachable_equilibrium(run.config, sec, "material.mu");
   const LoopSettings numerics = loop_settings(run.config);
-  const double target = servo.p_target_pa;
-  const double tolerance = servo.tolerance;
-  const double max_rate_config = servo.max_strain_rate_per_s;
-  const double alpha = servo.gain;
-  const double unbalanced_limit = servo.unbalanced_ratio;
-  const uint64_t hold_steps = servo.hold_steps;
-  const uint64_t max_steps = servo.max_steps;
-  const bool zero_shear = servo.zero_shear_stress;
   std::vector<double> record_pressures = servo.record_pressures_pa;
   nlohmann::json recorded = nlohmann::json::object();
 
@@ -55,7 +47,8 @@ void consolidate(StageRun& run) {
     loop.compute_forces();
     if (loop.steps() % servo_interval == 0) {
       const ServoReading reading =
-          servo_control_step(s, loop, target, alpha, servo_time, max_rate_config, zero_shear);
+          servo_control_step(s, loop, servo.p_target_pa, servo.gain, servo_time,
+                             servo.max_strain_rate_per_s, servo.zero_shear_stress);
       const StressState& st = reading.stress;
       const double worst = reading.worst_error;
       last_worst_axis = reading.worst_axis;
@@ -63,7 +56,7 @@ void consolidate(StageRun& run) {
       last_stress = st;
       last_worst = worst;
       for (auto it = record_pressures.begin(); it != record_pressures.end();) {
-        if (st.p >= (1.0 - tolerance) * *it) {
+        if (st.p >= (1.0 - servo.tolerance) * *it) {
           const Measurements m = loop.sample();
           recorded[std::to_string(static_cast<long>(*it))] = {
               {"p", m.p}, {"void_ratio", m.void_ratio}, {"step", s.step}};
@@ -72,29 +65,29 @@ void consolidate(StageRun& run) {
           ++it;
         }
       }
-      settled_since = worst < tolerance ? settled_since + servo_interval : 0;
-      if (settled_since >= hold_steps) {
+      settled_since = worst < servo.tolerance ? settled_since + servo_interval : 0;
+      if (settled_since >= servo.hold_steps) {
         const Measurements& m = loop.sample();
         last_unbalanced = m.mean_unbalanced_ratio;
-        if (m.mean_unbalanced_ratio < unbalanced_limit) done = true;
+        if (m.mean_unbalanced_ratio < servo.unbalanced_ratio) done = true;
       }
       char detail[160];
       std::snprintf(detail, sizeof detail,
                     "p'=%.2f kPa (target %.1f) tau=%.2f kPa worst error %.2f%% (%s)  e=%.4f",
-                    st.p / 1e3, target / 1e3, st.tau / 1e3, 100 * worst,
+                    st.p / 1e3, servo.p_target_pa / 1e3, st.tau / 1e3, 100 * worst,
                     servo_axis_name(reading.worst_axis), loop.last().void_ratio);
-      const double fraction = initial_error > tolerance
-                                  ? std::log(initial_error / std::max(worst, tolerance)) /
-                                        std::log(initial_error / tolerance)
+      const double fraction = initial_error > servo.tolerance
+                                  ? std::log(initial_error / std::max(worst, servo.tolerance)) /
+                                        std::log(initial_error / servo.tolerance)
                                   : 1.0;
       loop.progress().update(
           0.9 * fraction +
-              0.1 * std::min(1.0, double(settled_since) / std::max<uint64_t>(hold_steps, 1)),
+              0.1 * std::min(1.0, double(settled_since) / std::max<uint64_t>(servo.hold_steps, 1)),
           detail);
     }
     if (done) set_rates(s, BoundaryRates{}, true);
     loop.advance();
-    if (!done && loop.steps() >= max_steps) {
+    if (!done && loop.steps() >= servo.max_steps) {
       // A failed servo leaves a state that is no result: the same stop as a guard trip, with
       // a diagnostic file instead of the output.
       GuardTrip trip;
@@ -102,7 +95,7 @@ void consolidate(StageRun& run) {
       trip.where = sec + " stress servo";
       trip.quantity = "steps without convergence";
       trip.value = static_cast<double>(loop.steps());
-      trip.limit = static_cast<double>(max_steps);
+      trip.limit = static_cast<double>(servo.max_steps);
       char unbalanced[32] = "not measured";
       if (last_unbalanced >= 0)
         std::snprintf(unbalanced, sizeof unbalanced, "%.3g", last_unbalanced);
@@ -110,12 +103,12 @@ void consolidate(StageRun& run) {
       std::snprintf(detail, sizeof detail,
                     "%s = %llu reached with p' = %.6g Pa vs target %.6g Pa (sigma_%s = %.6g Pa, "
                     "worst axis error %.3g%% vs %s = %.3g%%; unbalanced ratio %s vs %s = %.3g)",
-                    key("max_steps").c_str(), static_cast<unsigned long long>(max_steps),
-                    last_stress.p, target, servo_axis_name(last_worst_axis),
+                    key("max_steps").c_str(), static_cast<unsigned long long>(servo.max_steps),
+                    last_stress.p, servo.p_target_pa, servo_axis_name(last_worst_axis),
                     last_worst_axis == 3 ? last_stress.sigma(0, 2)
                                          : last_stress.sigma(last_worst_axis, last_worst_axis),
-                    100 * last_worst, key("tolerance").c_str(), 100 * tolerance, unbalanced,
-                    key("unbalanced_ratio").c_str(), unbalanced_limit);
+                    100 * last_worst, key("tolerance").c_str(), 100 * servo.tolerance, unbalanced,
+                    key("unbalanced_ratio").c_str(), servo.unbalanced_ratio);
       trip.detail = detail;
       loop.fail(std::move(trip));
     }
@@ -124,7 +117,7 @@ void consolidate(StageRun& run) {
   const Measurements& m = loop.last();
   run.output_kind = sec == "consolidation" ? "consolidated" : "reconsolidated";
   run.carried.strain_reference_m = shear_displacement(s);
-  run.carried.p0_pa = target;
+  run.carried.p0_pa = servo.p_target_pa;
   run.carried.void_ratio = m.void_ratio;
   run.carried.recorded_pressures = recorded;
   run.summary = {{"p", m.p},

@@ -21,7 +21,8 @@ using namespace dem::pipeline;
 
 namespace {
 
-// The number of steps between two checks of the stress in the stress-controlled mode.
+// The number of steps between two checks of the stress (the strain mode checks, besides, at
+// the step its strain reaches the amplitude).
 constexpr uint64_t check_interval = 10;
 
 // What both modes read, once, at the start: the settings and the state the stage starts from.

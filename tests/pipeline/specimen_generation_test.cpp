@@ -29,33 +29,45 @@ using nlohmann::json;
 constexpr double generation_pressure = 5e3;  // Pa
 constexpr double servo_tolerance = 5e-3;     // consolidation.tolerance's default
 
-// A fully periodic specimen (no walls, whose contacts would not count as grain contacts),
-// generated at friction mu, from friction_onset_e on (0: from the start).
-Measurements generate(const test::ScratchDir& dir, double mu, double friction_onset_e = 0.0) {
-  const json config = {
-      {"name", "generation"},
+// An 80-grain fully periodic specimen (no walls, whose contacts would not count as grain
+// contacts) generated to a pressure, slowly, with the `specimen` and `consolidation` keys given.
+json pressure_generation_config(const std::string& name, const json& specimen,
+                                const json& consolidation = json::object()) {
+  json config = {
+      {"name", name},
       {"material", json::object()},
-      {"numerics", {{"sample_interval", 500}, {"max_inertial_number", 0.01}, {"threads", 1}}},
-      {"specimen",
-       {{"n_grains", 80},
-        {"walls", false},
-        {"generation_target", "pressure"},
-        {"generation_pressure", generation_pressure},
-        {"generation_mu", mu},
-        {"friction_onset_void_ratio", friction_onset_e}}},
-      // A looser equilibrium than a consolidation's, which is not what is tested here.
-      {"consolidation", {{"unbalanced_ratio", 1e-3}, {"hold_steps", 500}}},
+      {"numerics", {{"max_inertial_number", 0.01}, {"threads", 1}}},
+      {"specimen", {{"n_grains", 80}, {"walls", false}, {"generation_target", "pressure"}}},
       {"cyclic", {{"strain_rate", 5.0}}},
       {"monotonic", {{"strain_rate", 5.0}}}};
-  const std::string name = "mu" + std::to_string(mu) + "_onset" + std::to_string(friction_onset_e);
+  config["specimen"].update(specimen);
+  if (!consolidation.empty()) config["consolidation"] = consolidation;
+  return config;
+}
+
+// dem-specimen on `config`, written to dir/<name>.json, into dir/<name>.h5.
+auto generate_specimen(const test::ScratchDir& dir, const std::string& name, const json& config) {
   std::ofstream(dir.file(name + ".json")) << config.dump(2);
-  const std::string out = dir.file(name + ".h5");
-  const auto result =
-      run_command(tool("dem-specimen") + " --config " + dir.file(name + ".json") + " --out " + out,
-                  dir.path().string());
+  return run_command(tool("dem-specimen") + " --config " + dir.file(name + ".json") + " --out " +
+                         dir.file(name + ".h5"),
+                     dir.path().string());
+}
+
+// A specimen generated at friction mu, from friction_onset_e on (0: from the start).
+Measurements generate(const test::ScratchDir& dir, double mu, double friction_onset_e = 0.0) {
+  json config = pressure_generation_config(
+      "generation",
+      {{"generation_pressure", generation_pressure},
+       {"generation_mu", mu},
+       {"friction_onset_void_ratio", friction_onset_e}},
+      // A looser equilibrium than a consolidation's, which is not what is tested here.
+      {{"unbalanced_ratio", 1e-3}, {"hold_steps", 500}});
+  config["numerics"]["sample_interval"] = 500;
+  const std::string name = "mu" + std::to_string(mu) + "_onset" + std::to_string(friction_onset_e);
+  const auto result = generate_specimen(dir, name, config);
   EXPECT_EQ(result.status, 0) << result.err;
   if (result.status != 0) return {};
-  LoadedCheckpoint loaded = read_checkpoint(out);
+  LoadedCheckpoint loaded = read_checkpoint(dir.file(name + ".h5"));
   loaded.system.compute_forces();
   return measure(loaded.system);
 }
@@ -103,21 +115,10 @@ TEST(SpecimenGeneration, FrictionOnsetVoidRatioSetsTheDensityOfAFrictionalPackin
 TEST(SpecimenGeneration, AFrictionlessGasThatJamsAboveTheOnsetIsAnError) {
   test::ScratchDir dir;
   // A frictionless gas jams near e 0.6; an onset at 0.4 is never reached.
-  const json config = {{"name", "onset"},
-                       {"material", json::object()},
-                       {"numerics", {{"max_inertial_number", 0.01}, {"threads", 1}}},
-                       {"specimen",
-                        {{"n_grains", 80},
-                         {"walls", false},
-                         {"generation_target", "pressure"},
-                         {"generation_mu", 0.5},
-                         {"friction_onset_void_ratio", 0.4}}},
-                       {"cyclic", {{"strain_rate", 5.0}}},
-                       {"monotonic", {{"strain_rate", 5.0}}}};
-  std::ofstream(dir.file("onset.json")) << config.dump(2);
-  const auto result = run_command(tool("dem-specimen") + " --config " + dir.file("onset.json") +
-                                      " --out " + dir.file("onset.h5"),
-                                  dir.path().string());
+  const auto result =
+      generate_specimen(dir, "onset",
+                        pressure_generation_config(
+                            "onset", {{"generation_mu", 0.5}, {"friction_onset_void_ratio", 0.4}}));
   EXPECT_EQ(result.status, 1);
   EXPECT_NE(result.err.find("raise the onset void ratio"), std::string::npos) << result.err;
   EXPECT_FALSE(std::filesystem::exists(dir.file("onset.h5")));
@@ -127,21 +128,9 @@ TEST(SpecimenGeneration, AFrictionlessGasThatJamsAboveTheOnsetIsAnError) {
 // much they missed, instead of an unbalanced ratio that was never measured.
 TEST(SpecimenGeneration, AHoldOutOfStepsSaysWhichCriterionItMissed) {
   test::ScratchDir dir;
-  const json config = {{"name", "hold"},
-                       {"material", json::object()},
-                       {"numerics", {{"max_inertial_number", 0.01}, {"threads", 1}}},
-                       {"specimen",
-                        {{"n_grains", 80},
-                         {"walls", false},
-                         {"generation_target", "pressure"},
-                         {"generation_mu", 0.0}}},
-                       {"consolidation", {{"max_steps", 20}}},
-                       {"cyclic", {{"strain_rate", 5.0}}},
-                       {"monotonic", {{"strain_rate", 5.0}}}};
-  std::ofstream(dir.file("hold.json")) << config.dump(2);
-  const auto result = run_command(
-      tool("dem-specimen") + " --config " + dir.file("hold.json") + " --out " + dir.file("hold.h5"),
-      dir.path().string());
+  const auto result = generate_specimen(
+      dir, "hold",
+      pressure_generation_config("hold", {{"generation_mu", 0.0}}, {{"max_steps", 20}}));
   EXPECT_EQ(result.status, 1);
   EXPECT_NE(result.err.find("never held within consolidation.tolerance"), std::string::npos)
       << result.err;
