@@ -19,7 +19,7 @@ ifneq ($(filter-out local slurm,$(LAUNCH)),)
 $(error LAUNCH must be local or slurm, not '$(LAUNCH)')
 endif
 
-.PHONY: all help deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds timeline \
+.PHONY: all help deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds timeline ensemble-timeline \
   ensemble ensemble-rate-check ensemble-rate-kind rate-check rate-ladder dashpot-diagnostics liquefaction-check recovery-check clean format quick paper paper-lab-void-ratio run-experiment docs-reference sweep \
   calibrate modulus-curve modulus-curve-only density-range bench-states stage-rates fuzz-scenes
 
@@ -213,6 +213,9 @@ recovery-check: build ## EXP's liquefied state sheared on one way: the strain it
 
 timeline: ## EXP's stages on the machine: span, idle core-seconds, critical path (CORES=2)
 	$(PYTHON) analysis/stage_timeline.py $(RUNS)/$(EXP)/events.jsonl $(if $(CORES),--cores $(CORES))
+ensemble-timeline: ## make ensemble's seeds of EXP as one schedule: span, idle core-seconds, critical path (SEEDS, CORES)
+	$(PYTHON) analysis/stage_timeline.py $(foreach s,$(ENSEMBLE_SEEDS),$(RUNS)/$(EXP)-seed$(s)/events.jsonl) \
+	  $(if $(CORES),--cores $(CORES))
 
 # Specimen-to-specimen spread: the whole DAG, figures and report for every seed of
 # SEEDS (runs/<exp>-seed<n>/, numerics.seed overridden in every stage), then the table of the

@@ -51,7 +51,8 @@ struct alignas(64) PairEnergySum {
 // choice, made from the range's live share at its last evaluation, never changes a bit. Inner
 // pairs add their forces and moments straight onto the particles; crossing pairs store each
 // end's share for the per-particle pass. Returns the number of live pairs (dense: of those that
-// act).
+// act). The steps are lambdas over this function's locals: as free functions over a struct of
+// the same values the kernel ran 6 % slower (docs/performance.md).
 template <bool Track, bool Inner, class Law>
 uint32_t System::evaluate_pairs(const Law& law, uint32_t begin, uint32_t end, PairEnergySum& total,
                                 bool sparse) {

@@ -52,6 +52,31 @@ class Timeline(unittest.TestCase):
                                  by_threads={"1": 20.0, "2": 30.0})])
         self.assertTrue(out["core-seconds used"].startswith("80 of 2 x 50"), out)
 
+    def test_several_logs_are_one_schedule_with_each_folder_s_own_chains(self):
+        # Two seeds' folders with the same checkpoint names: 4 stages, not 2, and the critical
+        # path follows seed2's own chain (its a reads seed2's specimen, not seed1's).
+        def seed(folder, lines):
+            return [line.replace("runs/x/", f"runs/{folder}/") for line in lines]
+        with tempfile.TemporaryDirectory() as folder:
+            paths = []
+            for name, lines in (("seed1", [event("specimen", 0, 40, 40.0),
+                                           event("a", 40, 60, 20.0, "specimen")]),
+                                ("seed2", [event("specimen", 0, 50, 50.0),
+                                           event("a", 50, 110, 60.0, "specimen")])):
+                paths.append(os.path.join(folder, name + ".jsonl"))
+                with open(paths[-1], "w") as f:
+                    f.write("\n".join(seed(name, lines)) + "\n")
+            done = subprocess.run([sys.executable, SCRIPT, *paths, "--cores", "2"],
+                                  capture_output=True, text=True)
+        self.assertEqual(done.returncode, 0, done.stderr)
+        out = dict(line.split(": ", 1) for line in done.stdout.splitlines())
+        self.assertEqual(out["stages"], "4")
+        self.assertEqual(out["stage time"], "170 s")
+        # 2 x 110 - 170
+        self.assertEqual(out["idle core-seconds"], "50")
+        self.assertTrue(out["critical path"].startswith(
+            "110 s: seed2/specimen (50 s) -> seed2/a (60 s)"), out["critical path"])
+
     def test_a_log_without_a_finished_stage_is_an_error(self):
         with tempfile.TemporaryDirectory() as folder:
             path = os.path.join(folder, "events.jsonl")
