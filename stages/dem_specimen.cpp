@@ -187,6 +187,28 @@ void hold_generation_pressure(StageRun& run, LoadingLoop& loop, const ServoSetti
   }
 }
 
+// A void-ratio compression whose mean stress passes jam_factor x the generation pressure has
+// jammed, unless that stress goes when the cell stops: then the compression goes on at half the
+// rate, down to min_rate_scale of it.
+constexpr double jam_factor = 20.0;
+constexpr double min_rate_scale = 1.0 / 64;
+// Steps with the cell held before the stress is read again: the contacts last 7-18 steps at
+// the default step (dem-restitution), so the relative velocities that carry the dashpots'
+// stress are damped within a few hundred at any beta that gives such a stress.
+constexpr uint64_t jam_test_steps = 1000;
+
+// Stops the cell and steps on for jam_test_steps; the mean stress then (Pa). Called with this
+// step's forces computed and returns in the same phase.
+double pressure_when_held(LoadingLoop& loop) {
+  System& s = loop.system();
+  set_rates(s, BoundaryRates{}, true);
+  for (uint64_t k = 0; k < jam_test_steps; ++k) {
+    loop.advance();
+    loop.compute_forces();
+  }
+  return stress_state(s).p;
+}
+
 void generate(StageRun& run) {
   const nlohmann::json& c = run.config;
   const SpecimenSettings spec = specimen_settings(c);
@@ -261,6 +283,17 @@ void generate(StageRun& run) {
   }
   // Time step and skin from the configuration, with the generation friction.
   set_new_state_numerics(s, numerics_section);
+  // A compression frictionless for part of the way, or nearly so, collapses with the normal
+  // dashpot as its main damping: at a weak one its energy closure asks for a smaller step.
+  const bool low_friction_collapse = e_friction_onset > 0.0 || spec.generation_mu < 0.1;
+  double dt_factor_used = numerics_section.dt_factor;
+  if (low_friction_collapse) {
+    const double accurate = weakly_damped_collapse_dt_factor(s.material.beta_n);
+    if (accurate < dt_factor_used) {
+      s.numerics.dt *= accurate / dt_factor_used;
+      dt_factor_used = accurate;
+    }
+  }
   s.initialize();
   // The time step above is the frictional network's; a frictionless gas is stable at it too.
   const Material generation_material = s.material;
@@ -272,8 +305,15 @@ void generate(StageRun& run) {
   const double rate = loop.quasi_static_rate(p_cap);
   const double grain_volume = s.grain_volume();
   const double frictionless_rate = rate * frictionless_rate_factor;
-  set_rates(s, BoundaryRates{Vec3::Constant(-(frictionless ? frictionless_rate : rate)), 0.0},
-            true);
+  // Halved each time a void-ratio compression's stress turns out to be its dashpots' (below).
+  double rate_scale = 1.0;
+  auto compress = [&] {
+    set_rates(
+        s,
+        BoundaryRates{Vec3::Constant(-rate_scale * (frictionless ? frictionless_rate : rate)), 0.0},
+        true);
+  };
+  compress();
   const double e_start = s.volume() / grain_volume - 1;
   // Denser than any random packing of spheres: a compression that gets here never jammed.
   const double e_never_jammed = 0.35;
@@ -283,7 +323,7 @@ void generate(StageRun& run) {
     if (frictionless && e <= e_friction_onset) {
       s.material = generation_material;
       frictionless = false;
-      if (frictionless_rate != rate) set_rates(s, BoundaryRates{Vec3::Constant(-rate), 0.0}, true);
+      if (frictionless_rate != rate) compress();
     }
     loop.compute_forces();
     // In the pressure mode the stress is read often: the first p' >= p_cap hands over to the
@@ -305,12 +345,26 @@ void generate(StageRun& run) {
     } else if (loop.steps() % 200 == 0) {
       // In the void-ratio mode the gas's collisional pressure stays far below p_cap at this
       // rate; a mean stress far above it means a frictional skeleton has jammed.
-      if (!to_pressure && p > 20 * p_cap)
-        throw std::runtime_error(
-            "the packing jammed at e = " + std::to_string(e) + " above the target " +
-            std::to_string(e_target) + " (p' = " + std::to_string(p) +
-            " Pa > 20 x specimen.generation_pressure): lower specimen.generation_mu, or set "
-            "specimen.generation_target to 'pressure'");
+      // Strong dashpots carry a stress of their own that grows with the rate (2 beta I
+      // sqrt(kappa) of p' in the affine estimate, several times p_cap for beta ~ 0.9): so
+      // before calling it a jam, the cell stops; a skeleton keeps its stress, the dashpots'
+      // part goes with the relative velocities, and the compression goes on at half the rate.
+      if (!to_pressure && p > jam_factor * p_cap) {
+        const double p_held = pressure_when_held(loop);
+        if (p_held > jam_factor * p_cap || rate_scale <= min_rate_scale)
+          throw std::runtime_error(
+              "the packing jammed at e = " + std::to_string(e) + " above the target " +
+              std::to_string(e_target) + " (p' = " + std::to_string(p_held) + " Pa > " +
+              std::to_string(static_cast<int>(jam_factor)) + " x specimen.generation_pressure" +
+              (p_held > jam_factor * p_cap
+                   ? std::string(" with the cell held")
+                   : " at 1/" + std::to_string(static_cast<int>(1 / min_rate_scale)) +
+                         " of the quasi-static rate") +
+              "): lower specimen.generation_mu or material.beta_n/beta_s, or set "
+              "specimen.generation_target to 'pressure'");
+        rate_scale *= 0.5;
+        compress();
+      }
       if (to_pressure && e < e_never_jammed)
         throw std::runtime_error(
             "the packing reached e = " + std::to_string(e) +
@@ -354,7 +408,9 @@ void generate(StageRun& run) {
                  {"void_ratio", m.void_ratio},
                  {"p", m.p},
                  {"coordination", m.coordination},
-                 {"pebbles_per_wall", walls ? s.walls.bottom().pebbles.size() : 0}};
+                 {"pebbles_per_wall", walls ? s.walls.bottom().pebbles.size() : 0},
+                 {"dt_factor", dt_factor_used},
+                 {"compression_rate_scale", rate_scale}};
 }
 
 void import_csv(StageRun& run) {

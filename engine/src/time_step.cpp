@@ -9,6 +9,14 @@
 
 namespace dem {
 
+double weakly_damped_collapse_dt_factor(double beta_n) {
+  const double fitted_closure_at_default = 0.048;  // at beta_n = 0, dt_factor 0.8
+  const double closure_decay_per_beta = 3.3;
+  const double target_closure = 0.012;
+  return default_dt_factor * std::sqrt(target_closure / fitted_closure_at_default) *
+         std::exp(0.5 * closure_decay_per_beta * beta_n);
+}
+
 double dashpot_effective_stiffness(double k, double beta) {
   const double s = std::sqrt(1.0 + beta * beta) - beta;
   return k / (s * s);

@@ -13,6 +13,14 @@ class System;
 // (docs/reliability.md), with a margin below the estimate's limit of 1.
 inline constexpr double default_dt_factor = 0.8;
 
+// The largest step factor at which a frictionless collapse that only the normal dashpot damps
+// keeps its energy closure within 0.012 of the boundary work. Such a collapse passes each joule
+// through many collisions before the dashpot takes it, and each collision's integration error
+// is second order in the step: measured on 200 grains, the closure is 0.048 exp(-3.3 beta_n)
+// (dt_factor / 0.8)^2 at most, whatever k_n and the compression rate (docs/reliability.md).
+// 0.4 at beta_n = 0, above default_dt_factor from beta_n = 0.42 on.
+double weakly_damped_collapse_dt_factor(double beta_n);
+
 // k / (sqrt(1 + beta^2) - beta)^2: the stiffness whose undamped limit equals the damped one.
 double dashpot_effective_stiffness(double k, double beta);
 
