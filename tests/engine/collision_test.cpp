@@ -9,6 +9,7 @@
 
 #include "dem/impact.hpp"
 #include "dem/measure.hpp"
+#include "dem/time_step.hpp"
 #include "scene_helpers.hpp"
 
 namespace dem {
@@ -36,6 +37,20 @@ TEST(NormalImpact, RestitutionFollowsBetaWhenResolvedFinely) {
 // largest, head-on, oblique (a tangential speed of half the normal one, sliding at mu 0.36 for
 // part of the contact) and rolling (the same, grain 2 spinning so that the contact point does
 // not slide), wherever in a step the contact starts.
+// Each collision's error is second order in the step, and a weakly damped collapse passes its
+// energy through many of them: its step factor follows the closure measured on the fuzz scenes,
+// 0.048 exp(-3.3 beta_n) (dt_factor / 0.8)^2, held to 0.012. At Table 1's beta_n = 0.45 it
+// lies above the default, so the paper's generation keeps the default step.
+TEST(NormalImpact, AWeaklyDampedCollapseStepHoldsItsClosureAndSparesTable1) {
+  EXPECT_NEAR(weakly_damped_collapse_dt_factor(0.0), 0.4, 1e-12);
+  for (double beta : {0.0, 0.1, 0.2, 0.3}) {
+    const double f = weakly_damped_collapse_dt_factor(beta);
+    const double closure = 0.048 * std::exp(-3.3 * beta) * std::pow(f / 0.8, 2);
+    EXPECT_NEAR(closure, 0.012, 1e-12) << "beta_n " << beta;
+  }
+  EXPECT_GT(weakly_damped_collapse_dt_factor(0.45), default_dt_factor);
+}
+
 TEST(NormalImpact, RestitutionAtTheProductionStep) {
   const double radii[][2] = {{7e-5, 7e-5}, {9e-5, 9e-5}, {1.15e-4, 1.15e-4}, {7e-5, 1.15e-4}};
   const char* kinds[] = {"head-on", "oblique", "rolling"};

@@ -6,6 +6,7 @@
 // (infinite friction) per load-bearing grain (O'Hern et al. 2003; Silbert 2010).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -17,6 +18,7 @@
 #include "../analysis/tool_runner.hpp"
 #include "dem/measure.hpp"
 #include "dem/pipeline/formats/checkpoint.hpp"
+#include "dem/time_step.hpp"
 #include "scenes.hpp"
 
 namespace dem::pipeline {
@@ -45,11 +47,12 @@ json pressure_generation_config(const std::string& name, const json& specimen,
   return config;
 }
 
-// dem-specimen on `config`, written to dir/<name>.json, into dir/<name>.h5.
+// dem-specimen on `config`, written to dir/<name>.json, into dir/<name>.h5, its events into
+// dir/<name>.jsonl.
 auto generate_specimen(const test::ScratchDir& dir, const std::string& name, const json& config) {
   std::ofstream(dir.file(name + ".json")) << config.dump(2);
   return run_command(tool("dem-specimen") + " --config " + dir.file(name + ".json") + " --out " +
-                         dir.file(name + ".h5"),
+                         dir.file(name + ".h5") + " --events " + dir.file(name + ".jsonl"),
                      dir.path().string());
 }
 
@@ -137,6 +140,64 @@ TEST(SpecimenGeneration, AHoldOutOfStepsSaysWhichCriterionItMissed) {
   EXPECT_NE(result.err.find("worst axis error"), std::string::npos) << result.err;
   EXPECT_EQ(result.err.find("-1.0"), std::string::npos) << result.err;
   EXPECT_FALSE(std::filesystem::exists(dir.file("hold.h5")));
+}
+
+// The last provenance event's summary of a stage's events file.
+json last_summary(const std::string& events_path) {
+  std::ifstream in(events_path);
+  std::string line, last;
+  while (std::getline(in, line))
+    if (!line.empty()) last = line;
+  return last.empty() ? json::object() : json::parse(last).value("summary", json::object());
+}
+
+// Strong dashpots (beta 0.9, k_s = k_n) carry a stress that grows with the compression rate,
+// 2 beta I sqrt(kappa) of p' in the affine estimate: here it passes 20 x the generation
+// pressure at e ~ 0.8, far above any jamming point of mu 0.013. The stage stops the cell, sees
+// the stress go, and reaches the target at a fraction of the rate, where a test of the stress
+// alone would call it jammed.
+TEST(SpecimenGeneration, TheDashpotsStressIsNotAJam) {
+  test::ScratchDir dir;
+  json config = pressure_generation_config(
+      "viscous",
+      {{"generation_target", "void_ratio"}, {"void_ratio", 0.70}, {"generation_mu", 0.013}});
+  config["material"] = {{"beta_n", 0.9}, {"beta_s", 0.9}, {"dashpot_mode", 0}, {"ks", 3.3e4}};
+  const auto result = generate_specimen(dir, "viscous", config);
+  ASSERT_EQ(result.status, 0) << result.err;
+  const json summary = last_summary(dir.file("viscous.jsonl"));
+  EXPECT_NEAR(summary.at("void_ratio").get<double>(), 0.70, 1e-3);
+  EXPECT_LT(summary.at("compression_rate_scale").get<double>(), 1.0);
+}
+
+// A frictional skeleton keeps its stress when the cell stops: still a jam, and the message
+// says the cell was held.
+TEST(SpecimenGeneration, AJamKeepsItsStressWithTheCellHeld) {
+  test::ScratchDir dir;
+  const auto result = generate_specimen(
+      dir, "jam",
+      pressure_generation_config(
+          "jam",
+          {{"generation_target", "void_ratio"}, {"void_ratio", 0.55}, {"generation_mu", 0.5}}));
+  EXPECT_EQ(result.status, 1);
+  EXPECT_NE(result.err.find("jammed at e"), std::string::npos) << result.err;
+  EXPECT_NE(result.err.find("with the cell held"), std::string::npos) << result.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("jam.h5")));
+}
+
+// A frictionless collapse that only a weak normal dashpot damps (beta_n 0.036, no shear
+// dashpot while sliding) runs at weakly_damped_collapse_dt_factor: its closure is then 0.014
+// on these 80 grains. At the default 0.8 the closure's measured (dt_factor)^2 law puts it at
+// 0.05, as on the fuzz scene it was fitted on (0.044).
+TEST(SpecimenGeneration, AWeaklyDampedFrictionlessCollapseClosesItsEnergy) {
+  test::ScratchDir dir;
+  json config = pressure_generation_config("weak", {{"generation_mu", 0.0}});
+  config["material"] = {{"beta_n", 0.036}, {"beta_s", 0.0}, {"dashpot_mode", 3}};
+  const auto result = generate_specimen(dir, "weak", config);
+  ASSERT_EQ(result.status, 0) << result.err;
+  const json summary = last_summary(dir.file("weak.jsonl"));
+  EXPECT_NEAR(summary.at("dt_factor").get<double>(), weakly_damped_collapse_dt_factor(0.036),
+              1e-12);
+  EXPECT_LT(std::abs(summary.at("energy_closure").get<double>()), 0.02);
 }
 
 }  // namespace
