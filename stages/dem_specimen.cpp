@@ -125,10 +125,13 @@ void add_wall(System& s, uint64_t& next_id, double width, double z, double radiu
 // The first p' >= p_cap of a compressed dissipative gas is often a cluster that buckles a
 // moment later: hold p_cap with the consolidation servo (its gain, tolerance, equilibrium
 // criterion and hold) until the packing carries it in equilibrium, then e is the
-// generation's result. A packing that lets go of most of p_cap under the servo was not jammed:
-// strong dashpots carried the stress at the compression's rate. Then it returns false, after
-// the step's advance, and the compression goes on.
+// generation's result. A packing that carries less than a quarter of p_cap under the servo for
+// a million steps was not jammed: strong dashpots carried the stress at the compression's rate,
+// and the servo, its gain cut by those dashpots, would take tens of millions of steps to find
+// the jam. Then it returns false, after the step's advance, and the compression goes on. A
+// cluster that buckles and is found again within the window keeps the hold.
 constexpr double unjammed_fraction = 0.25;  // of p_cap
+constexpr uint64_t unjammed_steps = 1000000;
 bool hold_generation_pressure(StageRun& run, LoadingLoop& loop, const ServoSettings& servo,
                               double p_cap, double max_rate) {
   System& s = run.system;
@@ -144,12 +147,15 @@ bool hold_generation_pressure(StageRun& run, LoadingLoop& loop, const ServoSetti
   double unbalanced = -1.0;  // not measured yet: the stresses have not held within tolerance
   ServoReading last;
   bool unjammed = false;
+  uint64_t unjammed_since = 0;
   for (bool done = false; !done;) {
     loop.compute_forces();
     if (loop.steps() % control_interval == 0) {
       const ServoReading r = servo_control_step(s, loop, p_cap, gain, control_time, max_rate);
       last = r;
-      if (r.stress.p < unjammed_fraction * p_cap) unjammed = done = true;
+      unjammed_since =
+          r.stress.p < unjammed_fraction * p_cap ? unjammed_since + control_interval : 0;
+      if (unjammed_since >= unjammed_steps) unjammed = done = true;
       settled_since = r.worst_error < tolerance ? settled_since + control_interval : 0;
       if (settled_since >= hold_steps) {
         unbalanced = measure(s).mean_unbalanced_ratio;
