@@ -255,7 +255,7 @@ Schema build_experiment_schema() {
   s.add("specimen.generation_pressure", ValueType::number,
         "mean stress that sets the generation's compression rate through "
         "numerics.max_inertial_number and, with generation_target 'pressure', where it stops; "
-        "with 'void_ratio', 20 times it during generation is an error (Pa)")
+        "with 'void_ratio', 20 times it that stays with the cell held is a jam, an error (Pa)")
       .greater_than(0)
       .default_to(5e3);
   s.add("specimen.wall_pebble_diameter", ValueType::number,
