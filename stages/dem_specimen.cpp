@@ -354,7 +354,8 @@ void generate(StageRun& run) {
         if (p_held > jam_factor * p_cap || rate_scale <= min_rate_scale)
           throw std::runtime_error(
               "the packing jammed at e = " + std::to_string(e) + " above the target " +
-              std::to_string(e_target) + " (p' = " + std::to_string(p_held) + " Pa > " +
+              std::to_string(e_target) +
+              " (p' = " + std::to_string(p_held > jam_factor * p_cap ? p_held : p) + " Pa > " +
               std::to_string(static_cast<int>(jam_factor)) + " x specimen.generation_pressure" +
               (p_held > jam_factor * p_cap
                    ? std::string(" with the cell held")

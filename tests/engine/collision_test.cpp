@@ -32,11 +32,6 @@ TEST(NormalImpact, RestitutionFollowsBetaWhenResolvedFinely) {
   EXPECT_NEAR(test::theory_restitution(0.45), 0.2053, 1e-4);
 }
 
-// The oracle of the production step: e = exp(-pi beta / sqrt(1 - beta^2)) within 3 % at
-// dt_factor 0.8 and 2 % at 0.5, for equal grains of each size and the smallest against the
-// largest, head-on, oblique (a tangential speed of half the normal one, sliding at mu 0.36 for
-// part of the contact) and rolling (the same, grain 2 spinning so that the contact point does
-// not slide), wherever in a step the contact starts.
 // Each collision's error is second order in the step, and a weakly damped collapse passes its
 // energy through many of them: its step factor follows the closure measured on the fuzz scenes,
 // 0.048 exp(-3.3 beta_n) (dt_factor / 0.8)^2, held to 0.012. At Table 1's beta_n = 0.45 it
@@ -51,6 +46,11 @@ TEST(NormalImpact, AWeaklyDampedCollapseStepHoldsItsClosureAndSparesTable1) {
   EXPECT_GT(weakly_damped_collapse_dt_factor(0.45), default_dt_factor);
 }
 
+// The oracle of the production step: e = exp(-pi beta / sqrt(1 - beta^2)) within 3 % at
+// dt_factor 0.8 and 2 % at 0.5, for equal grains of each size and the smallest against the
+// largest, head-on, oblique (a tangential speed of half the normal one, sliding at mu 0.36 for
+// part of the contact) and rolling (the same, grain 2 spinning so that the contact point does
+// not slide), wherever in a step the contact starts.
 TEST(NormalImpact, RestitutionAtTheProductionStep) {
   const double radii[][2] = {{7e-5, 7e-5}, {9e-5, 9e-5}, {1.15e-4, 1.15e-4}, {7e-5, 1.15e-4}};
   const char* kinds[] = {"head-on", "oblique", "rolling"};

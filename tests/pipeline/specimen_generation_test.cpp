@@ -144,11 +144,10 @@ TEST(SpecimenGeneration, AHoldOutOfStepsSaysWhichCriterionItMissed) {
 
 // The last provenance event's summary of a stage's events file.
 json last_summary(const std::string& events_path) {
-  std::ifstream in(events_path);
-  std::string line, last;
-  while (std::getline(in, line))
-    if (!line.empty()) last = line;
-  return last.empty() ? json::object() : json::parse(last).value("summary", json::object());
+  const std::vector<std::string> lines =
+      analysis::test::lines_of(test::read_whole_file(events_path));
+  return lines.empty() ? json::object()
+                       : json::parse(lines.back()).value("summary", json::object());
 }
 
 // Strong dashpots (beta 0.9, k_s = k_n) carry a stress that grows with the compression rate,
