@@ -125,11 +125,22 @@ void add_wall(System& s, uint64_t& next_id, double width, double z, double radiu
 // The first p' >= p_cap of a compressed dissipative gas is often a cluster that buckles a
 // moment later: hold p_cap with the consolidation servo (its gain, tolerance, equilibrium
 // criterion and hold) until the packing carries it in equilibrium, then e is the
-// generation's result.
-void hold_generation_pressure(StageRun& run, LoadingLoop& loop, const ServoSettings& servo,
+// generation's result. A packing that lets go of most of p_cap under the servo was not jammed:
+// strong dashpots carried the stress at the compression's rate. Then it returns false, after
+// the step's advance, and the compression goes on.
+// A weakly damped packing can hold p_cap within the tolerance while the servo's corrections
+// keep it vibrating: fuzz-scenes random 236 (beta_n 0.029, frictionless) held an unbalanced
+// ratio of 3.2e-3 from 2e7 to 5e7 steps at gain 0.3 and settled within 5e5 steps at 0.05. So
+// after every oscillating_patience steps of a held stress out of equilibrium the gain halves,
+// down to min_gain_fraction of the configured one; a hold that settles sooner keeps its bits.
+constexpr double unjammed_fraction = 0.25;          // of p_cap
+constexpr uint64_t oscillating_patience = 1000000;  // steps
+constexpr double min_gain_fraction = 1.0 / 16;
+bool hold_generation_pressure(StageRun& run, LoadingLoop& loop, const ServoSettings& servo,
                               double p_cap, double max_rate) {
   System& s = run.system;
-  const double gain = servo.gain;
+  double gain = servo.gain;
+  uint64_t held_out_of_equilibrium = 0;  // steps since the last halving of the gain
   const double tolerance = servo.tolerance;
   const double unbalanced_limit = servo.unbalanced_ratio;
   const uint64_t hold_steps = servo.hold_steps;
@@ -140,11 +151,13 @@ void hold_generation_pressure(StageRun& run, LoadingLoop& loop, const ServoSetti
   uint64_t settled_since = 0;
   double unbalanced = -1.0;  // not measured yet: the stresses have not held within tolerance
   ServoReading last;
+  bool unjammed = false;
   for (bool done = false; !done;) {
     loop.compute_forces();
     if (loop.steps() % control_interval == 0) {
       const ServoReading r = servo_control_step(s, loop, p_cap, gain, control_time, max_rate);
       last = r;
+      if (r.stress.p < unjammed_fraction * p_cap) unjammed = done = true;
       settled_since = r.worst_error < tolerance ? settled_since + control_interval : 0;
       if (settled_since >= hold_steps) {
         unbalanced = measure(s).mean_unbalanced_ratio;
@@ -152,6 +165,10 @@ void hold_generation_pressure(StageRun& run, LoadingLoop& loop, const ServoSetti
           loop.sample();
           set_rates(s, BoundaryRates{}, true);
           done = true;
+        } else if ((held_out_of_equilibrium += control_interval) >= oscillating_patience &&
+                   gain > servo.gain * min_gain_fraction) {
+          gain *= 0.5;
+          held_out_of_equilibrium = 0;
         }
       }
       if (loop.steps() % 1000 == 0) {
@@ -177,14 +194,16 @@ void hold_generation_pressure(StageRun& run, LoadingLoop& loop, const ServoSetti
                       100 * last.worst_error, servo_axis_name(last.worst_axis));
       else
         std::snprintf(why, sizeof why,
-                      "last unbalanced ratio %.3g vs consolidation.unbalanced_ratio = %g",
-                      unbalanced, unbalanced_limit);
+                      "last unbalanced ratio %.3g vs consolidation.unbalanced_ratio = %g, at "
+                      "%g of consolidation.gain",
+                      unbalanced, unbalanced_limit, gain / servo.gain);
       throw std::runtime_error(
           "the generation servo did not reach equilibrium at specimen.generation_pressure = " +
           std::to_string(p_cap) + " Pa within consolidation.max_steps = " +
           std::to_string(max_steps) + " steps (" + why + ")");
     }
   }
+  return !unjammed;
 }
 
 // A void-ratio compression whose mean stress passes jam_factor x the generation pressure has
@@ -285,15 +304,10 @@ void generate(StageRun& run) {
   set_new_state_numerics(s, numerics_section);
   // A compression frictionless for part of the way, or nearly so, collapses with the normal
   // dashpot as its main damping: at a weak one its energy closure asks for a smaller step.
-  const bool low_friction_collapse = e_friction_onset > 0.0 || spec.generation_mu < 0.1;
-  double dt_factor_used = numerics_section.dt_factor;
-  if (low_friction_collapse) {
-    const double accurate = weakly_damped_collapse_dt_factor(s.material.beta_n);
-    if (accurate < dt_factor_used) {
-      s.numerics.dt *= accurate / dt_factor_used;
-      dt_factor_used = accurate;
-    }
-  }
+  const double generation_friction = e_friction_onset > 0.0 ? 0.0 : spec.generation_mu;
+  const double dt_factor_used =
+      accurate_dt_factor(numerics_section.dt_factor, generation_friction, s.material.beta_n);
+  s.numerics.dt *= dt_factor_used / numerics_section.dt_factor;
   s.initialize();
   // The time step above is the frictional network's; a frictionless gas is stable at it too.
   const Material generation_material = s.material;
@@ -305,7 +319,8 @@ void generate(StageRun& run) {
   const double rate = loop.quasi_static_rate(p_cap);
   const double grain_volume = s.grain_volume();
   const double frictionless_rate = rate * frictionless_rate_factor;
-  // Halved each time a void-ratio compression's stress turns out to be its dashpots' (below).
+  // Halved each time the compression's stress turns out to be its dashpots' (below, and the
+  // pressure hold's unjamming).
   double rate_scale = 1.0;
   auto compress = [&] {
     set_rates(
@@ -317,75 +332,87 @@ void generate(StageRun& run) {
   const double e_start = s.volume() / grain_volume - 1;
   // Denser than any random packing of spheres: a compression that gets here never jammed.
   const double e_never_jammed = 0.35;
-  bool compressing = true;
-  while (compressing) {
-    const double e = s.volume() / grain_volume - 1;
-    if (frictionless && e <= e_friction_onset) {
-      s.material = generation_material;
-      frictionless = false;
-      if (frictionless_rate != rate) compress();
-    }
-    loop.compute_forces();
-    // In the pressure mode the stress is read often: the first p' >= p_cap hands over to the
-    // servo before the compression overshoots.
-    const bool read_stress = loop.steps() % (to_pressure ? 20 : 200) == 0;
-    const double p = read_stress ? stress_state(s).p : 0.0;
-    // A frictionless gas's collisions may carry many times p_cap when it is compressed fast;
-    // only one compressed past its jamming point carries a thousand times.
-    if (frictionless && p > 1000 * p_cap)
-      throw std::runtime_error(
-          "the frictionless gas jammed at e = " + std::to_string(e) +
-          ", above specimen.friction_onset_void_ratio = " + std::to_string(e_friction_onset) +
-          " (p' = " + std::to_string(p) +
-          " Pa > 1000 x specimen.generation_pressure): raise the onset void ratio");
-    if (to_pressure ? read_stress && !frictionless && p >= p_cap : e <= e_target) {
-      if (!to_pressure) loop.sample();
-      set_rates(s, BoundaryRates{}, true);
-      compressing = false;
-    } else if (loop.steps() % 200 == 0) {
-      // In the void-ratio mode the gas's collisional pressure stays far below p_cap at this
-      // rate; a mean stress far above it means a frictional skeleton has jammed.
-      // Strong dashpots carry a stress of their own that grows with the rate (2 beta I
-      // sqrt(kappa) of p' in the affine estimate, several times p_cap for beta ~ 0.9): so
-      // before calling it a jam, the cell stops; a skeleton keeps its stress, the dashpots'
-      // part goes with the relative velocities, and the compression goes on at half the rate.
-      if (!to_pressure && p > jam_factor * p_cap) {
-        const double p_held = pressure_when_held(loop);
-        if (p_held > jam_factor * p_cap || rate_scale <= min_rate_scale)
-          throw std::runtime_error(
-              "the packing jammed at e = " + std::to_string(e) + " above the target " +
-              std::to_string(e_target) +
-              " (p' = " + std::to_string(p_held > jam_factor * p_cap ? p_held : p) + " Pa > " +
-              std::to_string(static_cast<int>(jam_factor)) + " x specimen.generation_pressure" +
-              (p_held > jam_factor * p_cap
-                   ? std::string(" with the cell held")
-                   : " at 1/" + std::to_string(static_cast<int>(1 / min_rate_scale)) +
-                         " of the quasi-static rate") +
-              "): lower specimen.generation_mu or material.beta_n/beta_s, or set "
-              "specimen.generation_target to 'pressure'");
-        rate_scale *= 0.5;
-        compress();
+  for (bool generated = false; !generated;) {
+    bool compressing = true;
+    while (compressing) {
+      const double e = s.volume() / grain_volume - 1;
+      if (frictionless && e <= e_friction_onset) {
+        s.material = generation_material;
+        frictionless = false;
+        if (frictionless_rate != rate) compress();
       }
-      if (to_pressure && e < e_never_jammed)
+      loop.compute_forces();
+      // In the pressure mode the stress is read often: the first p' >= p_cap hands over to the
+      // servo before the compression overshoots.
+      const bool read_stress = loop.steps() % (to_pressure ? 20 : 200) == 0;
+      const double p = read_stress ? stress_state(s).p : 0.0;
+      // A frictionless gas's collisions may carry many times p_cap when it is compressed fast;
+      // only one compressed past its jamming point carries a thousand times.
+      if (frictionless && p > 1000 * p_cap)
         throw std::runtime_error(
-            "the packing reached e = " + std::to_string(e) +
-            " without jamming at specimen.generation_pressure = " + std::to_string(p_cap) + " Pa");
-      // To a pressure, the void ratio the gas jams at is the result, so none is shown as the
-      // goal (specimen.void_ratio only scales the progress bar).
-      char detail[128];
-      if (to_pressure)
-        std::snprintf(detail, sizeof detail, "compressing to p'=%.2f kPa: e=%.4f  p'=%.2f kPa",
-                      p_cap / 1e3, e, p / 1e3);
-      else
-        std::snprintf(detail, sizeof detail, "compressing: e=%.4f (target %.4f)  p'=%.2f kPa", e,
-                      e_target, p / 1e3);
-      loop.progress().update(
-          (to_pressure ? 0.6 : 0.8) * std::clamp((e_start - e) / (e_start - e_target), 0.0, 1.0),
-          detail);
+            "the frictionless gas jammed at e = " + std::to_string(e) +
+            ", above specimen.friction_onset_void_ratio = " + std::to_string(e_friction_onset) +
+            " (p' = " + std::to_string(p) +
+            " Pa > 1000 x specimen.generation_pressure): raise the onset void ratio");
+      if (to_pressure ? read_stress && !frictionless && p >= p_cap : e <= e_target) {
+        if (!to_pressure) loop.sample();
+        set_rates(s, BoundaryRates{}, true);
+        compressing = false;
+      } else if (loop.steps() % 200 == 0) {
+        // In the void-ratio mode the gas's collisional pressure stays far below p_cap at this
+        // rate; a mean stress far above it means a frictional skeleton has jammed.
+        // Strong dashpots carry a stress of their own that grows with the rate (2 beta I
+        // sqrt(kappa) of p' in the affine estimate, several times p_cap for beta ~ 0.9): so
+        // before calling it a jam, the cell stops; a skeleton keeps its stress, the dashpots'
+        // part goes with the relative velocities, and the compression goes on at half the rate.
+        if (!to_pressure && p > jam_factor * p_cap) {
+          const double p_held = pressure_when_held(loop);
+          if (p_held > jam_factor * p_cap || rate_scale <= min_rate_scale)
+            throw std::runtime_error(
+                "the packing jammed at e = " + std::to_string(e) + " above the target " +
+                std::to_string(e_target) +
+                " (p' = " + std::to_string(p_held > jam_factor * p_cap ? p_held : p) + " Pa > " +
+                std::to_string(static_cast<int>(jam_factor)) + " x specimen.generation_pressure" +
+                (p_held > jam_factor * p_cap
+                     ? std::string(" with the cell held")
+                     : " at 1/" + std::to_string(static_cast<int>(1 / min_rate_scale)) +
+                           " of the quasi-static rate") +
+                "): lower specimen.generation_mu or material.beta_n/beta_s, or set "
+                "specimen.generation_target to 'pressure'");
+          rate_scale *= 0.5;
+          compress();
+        }
+        if (to_pressure && e < e_never_jammed)
+          throw std::runtime_error("the packing reached e = " + std::to_string(e) +
+                                   " without jamming at specimen.generation_pressure = " +
+                                   std::to_string(p_cap) + " Pa");
+        // To a pressure, the void ratio the gas jams at is the result, so none is shown as the
+        // goal (specimen.void_ratio only scales the progress bar).
+        char detail[128];
+        if (to_pressure)
+          std::snprintf(detail, sizeof detail, "compressing to p'=%.2f kPa: e=%.4f  p'=%.2f kPa",
+                        p_cap / 1e3, e, p / 1e3);
+        else
+          std::snprintf(detail, sizeof detail, "compressing: e=%.4f (target %.4f)  p'=%.2f kPa", e,
+                        e_target, p / 1e3);
+        loop.progress().update(
+            (to_pressure ? 0.6 : 0.8) * std::clamp((e_start - e) / (e_start - e_target), 0.0, 1.0),
+            detail);
+      }
+      loop.advance();
     }
-    loop.advance();
+    generated = !to_pressure || hold_generation_pressure(run, loop, hold, p_cap, rate);
+    if (!generated) {
+      if (rate_scale <= min_rate_scale)
+        throw std::runtime_error(
+            "the packing let go of specimen.generation_pressure = " + std::to_string(p_cap) +
+            " Pa under the servo at 1/" + std::to_string(static_cast<int>(1 / min_rate_scale)) +
+            " of the quasi-static rate: the dashpots, not a skeleton, carried it; lower "
+            "material.beta_n/beta_s");
+      rate_scale *= 0.5;
+      compress();
+    }
   }
-  if (to_pressure) hold_generation_pressure(run, loop, hold, p_cap, rate);
   // Relax at constant volume so that the collisions of the compression die out (the servo of
   // the pressure mode already ended in equilibrium).
   const uint64_t relax = to_pressure ? 0 : relax_steps;

@@ -17,6 +17,11 @@ double weakly_damped_collapse_dt_factor(double beta_n) {
          std::exp(0.5 * closure_decay_per_beta * beta_n);
 }
 
+double accurate_dt_factor(double dt_factor, double mu, double beta_n) {
+  if (!(mu < weakly_damped_friction)) return dt_factor;
+  return std::min(dt_factor, weakly_damped_collapse_dt_factor(beta_n));
+}
+
 double dashpot_effective_stiffness(double k, double beta) {
   const double s = std::sqrt(1.0 + beta * beta) - beta;
   return k / (s * s);

@@ -44,6 +44,11 @@ TEST(NormalImpact, AWeaklyDampedCollapseStepHoldsItsClosureAndSparesTable1) {
     EXPECT_NEAR(closure, 0.012, 1e-12) << "beta_n " << beta;
   }
   EXPECT_GT(weakly_damped_collapse_dt_factor(0.45), default_dt_factor);
+  // Only a nearly frictionless law takes it, and never above the factor asked for.
+  EXPECT_EQ(accurate_dt_factor(0.8, 0.36, 0.1), 0.8);
+  EXPECT_EQ(accurate_dt_factor(0.8, 0.0, 0.1), weakly_damped_collapse_dt_factor(0.1));
+  EXPECT_EQ(accurate_dt_factor(0.3, 0.0, 0.1), 0.3);
+  EXPECT_EQ(accurate_dt_factor(0.8, 0.0, 0.45), 0.8);
 }
 
 // The oracle of the production step: e = exp(-pi beta / sqrt(1 - beta^2)) within 3 % at

@@ -183,6 +183,22 @@ TEST(SpecimenGeneration, AJamKeepsItsStressWithTheCellHeld) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("jam.h5")));
 }
 
+// The first p' >= p_cap of a frictionless compression at the quasi-static rate is a cluster
+// that these 80 grains let go of under the hold's servo (p' below a quarter of p_cap): it was
+// not jammed, so the compression goes on at half the rate, and the packing that then reaches
+// p_cap carries it in equilibrium.
+TEST(SpecimenGeneration, AHoldThePackingLetsGoOfHandsBackToTheCompression) {
+  test::ScratchDir dir;
+  const auto result = generate_specimen(
+      dir, "unjammed",
+      pressure_generation_config("unjammed", {{"generation_mu", 0.0}},
+                                 {{"unbalanced_ratio", 1e-3}, {"hold_steps", 500}}));
+  ASSERT_EQ(result.status, 0) << result.err;
+  const json summary = last_summary(dir.file("unjammed.jsonl"));
+  EXPECT_EQ(summary.at("compression_rate_scale").get<double>(), 0.5);
+  EXPECT_NEAR(summary.at("p").get<double>() / generation_pressure, 1.0, servo_tolerance);
+}
+
 // A frictionless collapse that only a weak normal dashpot damps (beta_n 0.036, no shear
 // dashpot while sliding) runs at weakly_damped_collapse_dt_factor: its closure is then 0.014
 // on these 80 grains. At the default 0.8 the closure's measured (dt_factor)^2 law puts it at

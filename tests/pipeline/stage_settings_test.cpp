@@ -3,6 +3,7 @@
 // and a loading loop keeps the settings it was given when the configuration changes under it.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -14,6 +15,7 @@
 #include "dem/pipeline/formats/checkpoint.hpp"
 #include "dem/pipeline/runtime/loading_loop.hpp"
 #include "dem/pipeline/runtime/stage.hpp"
+#include "dem/time_step.hpp"
 #include "scenes.hpp"
 
 namespace dem::pipeline {
@@ -170,6 +172,39 @@ TEST(StageNumerics, ALargerSkinThanTheInputsListsEveryPairWithinIt) {
              t.numerics.skin, within);
   EXPECT_GT(within.size(), listed_before);
   EXPECT_EQ(t.pairs.size(), within.size());
+}
+
+// A stage of a nearly frictionless law with a weak normal dashpot runs at the step its
+// accuracy needs (the generation's weakly damped collapse, fuzz-scenes random 178: a
+// frictionless shear at beta_n 0.073 closed to 0.024 at dt_factor 0.8); Table 1's friction
+// keeps dt_factor, and the carried basis names the factor used.
+TEST(StageNumerics, AWeaklyDampedFrictionlessLawRunsAtItsAccurateStep) {
+  test::ScratchDir dir;
+  System s = test::make_scene(test::Boundary::walls);
+  s.run(20);
+  const std::string path = dir.file("in.h5");
+  CheckpointExtras extras;
+  extras.experiment = "unit";
+  extras.kind = "consolidated";
+  extras.controller = json::object();
+  write_checkpoint(path, s, extras);
+  for (double mu : {0.0, 0.36}) {
+    StageRun run;
+    run.input = read_checkpoint(path);
+    run.system = run.input->system;
+    json c = json::parse(R"({"name": "unit", "specimen": {"n_grains": 48}})");
+    c["material"] = {{"mu", mu}, {"beta_n", 0.073}, {"beta_s", 0.0}};
+    c["cyclic"] = {{"strain_rate", 10.0}};
+    c["monotonic"] = {{"strain_rate", 10.0}};
+    run.config = resolve(c);
+    apply_numerics(run);
+    const double factor = mu == 0.0 ? weakly_damped_collapse_dt_factor(0.073) : 0.8;
+    EXPECT_NEAR(run.system.numerics.dt / critical_time_step(run.system), factor, 1e-12)
+        << "mu " << mu;
+    ASSERT_TRUE(run.carried.dt_basis.has_value());
+    EXPECT_DOUBLE_EQ(run.carried.dt_basis->dt_factor, factor);
+  }
+  EXPECT_NEAR(weakly_damped_collapse_dt_factor(0.073), 0.4 * std::exp(1.65 * 0.073), 1e-12);
 }
 
 }  // namespace

@@ -21,6 +21,15 @@ inline constexpr double default_dt_factor = 0.8;
 // 0.4 at beta_n = 0, above default_dt_factor from beta_n = 0.42 on.
 double weakly_damped_collapse_dt_factor(double beta_n);
 
+// Friction below which a packing's collapse or shear is damped mainly by its normal dashpots
+// (every contact slides, or nearly), so that the step above bounds its accuracy.
+inline constexpr double weakly_damped_friction = 0.1;
+
+// The step factor a stage of a law with friction mu runs at, asked for dt_factor: dt_factor,
+// or weakly_damped_collapse_dt_factor(beta_n) where that is smaller and mu is below
+// weakly_damped_friction. Table 1's law (mu 0.36) keeps dt_factor.
+double accurate_dt_factor(double dt_factor, double mu, double beta_n);
+
 // k / (sqrt(1 + beta^2) - beta)^2: the stiffness whose undamped limit equals the damped one.
 double dashpot_effective_stiffness(double k, double beta);
 

@@ -136,8 +136,9 @@ Schema build_experiment_schema() {
 
   s.add("numerics", ValueType::object, "time step, density scaling, neighbour search, threads");
   s.add("numerics.dt_factor", ValueType::number,
-        "time step as a fraction of the critical estimate; above 1 needs force_dt "
-        "(dimensionless)")
+        "time step as a fraction of the critical estimate; a law with friction below 0.1 runs "
+        "at min(dt_factor, 0.4 exp(1.65 beta_n)), the weakly damped collapse's accurate step; "
+        "above 1 needs force_dt (dimensionless)")
       .greater_than(0)
       .at_most(2)
       .default_to(dem::default_dt_factor);

@@ -25,6 +25,7 @@
 #include "dem/pipeline/runtime/stage_arguments.hpp"
 #include "dem/pipeline/runtime/stage_declaration.hpp"
 #include "dem/pipeline/runtime/termination.hpp"
+#include "dem/time_step.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -83,8 +84,11 @@ void apply_numerics(StageRun& run) {
   const bool larger_skin = run.input && skin > s.numerics.skin * (1.0 + 1e-12);
   s.numerics.skin = skin;
   if (larger_skin) s.rebuild();
-  const double dt = checked_time_step(n, dem::critical_time_step(s));
-  const StepBasis basis{n.dt_factor, s.numerics.mass_scale};
+  // A weakly damped, nearly frictionless law runs at the smaller step its accuracy needs
+  // (dem::accurate_dt_factor); the basis records the factor used.
+  const double dt_factor = dem::accurate_dt_factor(n.dt_factor, s.material.mu, s.material.beta_n);
+  const double dt = checked_time_step(n, dem::critical_time_step(s)) * (dt_factor / n.dt_factor);
+  const StepBasis basis{dt_factor, s.numerics.mass_scale};
   const bool same_basis = run.input && s.numerics.dt > 0 && run.carried.dt_basis == basis;
   if (!same_basis) s.numerics.dt = dt;
   s.numerics.sliding_dashpot_fraction = n.dt_factor;
