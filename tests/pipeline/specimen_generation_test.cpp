@@ -199,6 +199,56 @@ TEST(SpecimenGeneration, AHoldThePackingLetsGoOfHandsBackToTheCompression) {
   EXPECT_NEAR(summary.at("p").get<double>() / generation_pressure, 1.0, servo_tolerance);
 }
 
+// A weakly damped frictionless packing (fuzz-scenes random 236: beta_n 0.028, no shear
+// dashpot, walls and a size ratio of 3; tiny with its settings) holds p_cap within the
+// tolerance while the servo's corrections keep it vibrating: at the configured gain its
+// unbalanced ratio stayed at 3.2e-3 from 2e7 to 5e7 steps. The hold halves its gain after 1e6
+// steps held out of equilibrium, and this packing then settles within 2.5e6 steps. The scene
+// is one trajectory: should an engine change let it settle before the patience runs out, the
+// step count says so and the test needs another scene.
+TEST(SpecimenGeneration, AHoldTheServoKeepsVibratingSettlesAtALowerGain) {
+  test::ScratchDir dir;
+  json config = {
+      {"name", "vibrating"},
+      {"material",
+       {{"density", 2656.0},
+        {"kn", 5951.07077367267},
+        {"ks", 4524.359073912963},
+        {"mu", 0.9638092459053009},
+        {"mu_r", 0.22195868640805555},
+        {"beta_n", 0.028471626879532353},
+        {"beta_s", 0.0},
+        {"dashpot_mode", 1}}},
+      {"numerics",
+       {{"max_inertial_number", 0.006329599982889905},
+        {"skin_fraction", 0.27153177097318243},
+        {"sample_interval", 500},
+        {"threads", 1},
+        {"seed", 959153}}},
+      {"specimen",
+       {{"n_grains", 200},
+        {"void_ratio", 0.8270422937796353},
+        {"walls", true},
+        {"diameters", {1.0e-4, 1.7e-4, 3.0e-4}},
+        {"mass_fractions", {0.29621005129102573, 0.2534962746755458, 0.45029367403342846}},
+        {"wall_pebble_diameter", 1.7e-4},
+        {"generation_target", "pressure"},
+        {"generation_mu", 0.0},
+        {"generation_mu_r", 0.0}}},
+      {"consolidation", {{"tolerance", 1e-2}, {"hold_steps", 200}, {"max_steps", 2500000}}},
+      {"cyclic", {{"strain_rate", 5.0}}},
+      {"monotonic", {{"strain_rate", 5.0}}}};
+  const auto result = generate_specimen(dir, "vibrating", config);
+  ASSERT_EQ(result.status, 0) << result.err;
+  const std::vector<std::string> events =
+      analysis::test::lines_of(test::read_whole_file(dir.file("vibrating.jsonl")));
+  ASSERT_FALSE(events.empty());
+  EXPECT_GT(json::parse(events.back()).at("steps").get<uint64_t>(), 1000000u)
+      << "settled before the hold's patience: the scene no longer tests the lower gain";
+  const json summary = last_summary(dir.file("vibrating.jsonl"));
+  EXPECT_NEAR(summary.at("p").get<double>() / generation_pressure, 1.0, 1e-2);
+}
+
 // A frictionless collapse that only a weak normal dashpot damps (beta_n 0.036, no shear
 // dashpot while sliding) runs at weakly_damped_collapse_dt_factor: its closure is then 0.014
 // on these 80 grains. At the default 0.8 the closure's measured (dt_factor)^2 law puts it at
