@@ -140,11 +140,9 @@ TEST(StageSettings, ALoopSamplesAtTheIntervalItWasGivenWhateverTheConfigurationS
   EXPECT_EQ(run.extras.series[0].rows.size(), 3u);
 }
 
-// A stage whose skin is larger than its input's lists the pairs within its own: the rebuild
-// criterion counts on that, and with the input's list pairs between the two skins came into
-// contact unlisted.
-TEST(StageNumerics, ALargerSkinThanTheInputsListsEveryPairWithinIt) {
-  test::ScratchDir dir;
+// The walled test scene after 20 steps, written as a consolidated checkpoint in dir: a stage's
+// input.
+std::string write_consolidated_scene(const test::ScratchDir& dir) {
   System s = test::make_scene(test::Boundary::walls);
   s.run(20);
   const std::string path = dir.file("in.h5");
@@ -153,6 +151,15 @@ TEST(StageNumerics, ALargerSkinThanTheInputsListsEveryPairWithinIt) {
   extras.kind = "consolidated";
   extras.controller = json::object();
   write_checkpoint(path, s, extras);
+  return path;
+}
+
+// A stage whose skin is larger than its input's lists the pairs within its own: the rebuild
+// criterion counts on that, and with the input's list pairs between the two skins came into
+// contact unlisted.
+TEST(StageNumerics, ALargerSkinThanTheInputsListsEveryPairWithinIt) {
+  test::ScratchDir dir;
+  const std::string path = write_consolidated_scene(dir);
 
   StageRun run;
   run.input = read_checkpoint(path);
@@ -180,14 +187,7 @@ TEST(StageNumerics, ALargerSkinThanTheInputsListsEveryPairWithinIt) {
 // keeps dt_factor, and the carried basis names the factor used.
 TEST(StageNumerics, AWeaklyDampedFrictionlessLawRunsAtItsAccurateStep) {
   test::ScratchDir dir;
-  System s = test::make_scene(test::Boundary::walls);
-  s.run(20);
-  const std::string path = dir.file("in.h5");
-  CheckpointExtras extras;
-  extras.experiment = "unit";
-  extras.kind = "consolidated";
-  extras.controller = json::object();
-  write_checkpoint(path, s, extras);
+  const std::string path = write_consolidated_scene(dir);
   for (double mu : {0.0, 0.36}) {
     StageRun run;
     run.input = read_checkpoint(path);
