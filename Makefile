@@ -253,9 +253,9 @@ ensemble: build ## the DAG of EXP once per seed in SEEDS, then the findings' med
 
 # The rate of each stage kind chosen on the ensemble: the ensemble of make ensemble (run first,
 # resumed), then for each kind of RATE_KINDS (default RATE_KIND, cyclic; also consolidation,
-# reconsolidation, monotonic) the same seeds again with that kind's rate keys halved
-# (pipeline/make/rate_kinds.py; the cyclic stage's also halve the branch shears, which run at
-# cyclic.strain_rate) into $(RUNS)/<EXP>-rate-<kind>/<EXP>-seed<n>/: each seed's folder starts
+# liquefied, reconsolidation, monotonic) the same seeds again with that kind's rate keys halved
+# (pipeline/make/rate_kinds.py; the cyclic stage's, where cyclic.liquefied_strain_rate is 0,
+# also halve its liquefied part and the branch shears) into $(RUNS)/<EXP>-rate-<kind>/<EXP>-seed<n>/: each seed's folder starts
 # as a copy of its ensemble folder, its checkpoints linked, so only that kind's stages and what
 # follows them run again, from the same input checkpoints. Then analysis/ensemble_rate_check.py
 # pairs the runs by seed: ENSEMBLE_OUT/rate_check.csv (the median paired difference of each
@@ -278,6 +278,17 @@ ensemble-rate-kind:
 	$(call run_study,experiments/studies/ensemble-rate-check.json,--runs $(call RATE_RUNS,$(RATE_KIND)) \
 	  --var "seeds=$(ENSEMBLE_SEEDS)" --var scope=$(ENSEMBLE_SCOPE) --var strain=$(ENSEMBLE_STRAIN) \
 	  --var kind=$(RATE_KIND) --var reuse=$(RUNS))
+
+# The cyclic stage's rate before initial liquefaction over seeds: ONSET_SWEEP's cyclic stages
+# stopped at initial liquefaction per seed and rate (make sweep), then
+# analysis/onset_rate_check.py pairs each rate with its half by seed: onset_rates.csv,
+# onset_rate_check.csv (rate_check.csv's columns for N_L) and onset_rate_check.md in the
+# sweep's folder.
+ONSET_SWEEP ?= experiments/sweeps/paper-onset-rates.json
+ONSET_OUT = $(RUNS)/$(basename $(notdir $(ONSET_SWEEP)))
+onset-rate-check: build ## ONSET_SWEEP's cyclic stages to initial liquefaction per seed and rate, each rate against its half by seed (runs/<sweep>/onset_rate_check.md)
+	$(MAKE) --no-print-directory -o build sweep SWEEP=$(ONSET_SWEEP)
+	$(PYTHON) analysis/onset_rate_check.py $(ONSET_OUT) --out $(ONSET_OUT) --bin $(BIN)
 
 # Parameter sweeps: every combination of a sweep file's values is a branch of one DAG, and a
 # stage whose inputs several branches share runs once (pipeline/make/study.py). Results and the

@@ -8,8 +8,9 @@
 //    cycle +gamma_a -> -gamma_a -> +gamma_a after the first quarter is measured (secant
 //    modulus, damping ratio, pore pressure ratio) and the stage stops at +gamma_a after the
 //    configured number of cycles: the modulus-reduction and damping curves.
-// The shear rate is cyclic.strain_rate, or with cyclic.rate_mode "inertial" follows p' (see
-// LoadingLoop::adapt_shear_rate).
+// The shear rate is cyclic.strain_rate, from initial liquefaction on
+// cyclic.liquefied_strain_rate where that is set, or with cyclic.rate_mode "inertial" follows
+// p' under that cap (see LoadingLoop::adapt_shear_rate).
 #include <cmath>
 #include <cstdio>
 
@@ -93,20 +94,26 @@ struct CycleRecord {
   int64_t liquefaction_cycle = -1;  // first half-cycle with p' < 0.05 p'0
   nlohmann::json reversals = nlohmann::json::array();
   bool stopped_at_liquefaction = false;
+  int64_t liquefied_rate_step = -1;  // the step cyclic.liquefied_strain_rate took over
 };
 
 // The shear at the rate of `rate`, reversed and ended as `control` says, until it stops.
 CycleRecord run_cycles(StageRun& run, LoadingLoop& loop, const CyclicSettings& set, double p0,
                        CyclicControl& control) {
   System& s = run.system;
-  const ShearRateControl& rate = set.rate;
+  // The rate before initial liquefaction; from it on, the liquefied rate.
+  const ShearRateControl* rate = &set.rate;
   // The inertial mode's target is checked against the limit with the configuration.
-  if (!rate.inertial) loop.check_quasi_static(rate.max_rate_per_s, "cyclic.strain_rate");
+  if (!rate->inertial) {
+    loop.check_quasi_static(rate->max_rate_per_s, "cyclic.strain_rate");
+    if (set.liquefied_rate_set)
+      loop.check_quasi_static(set.liquefied_rate.max_rate_per_s, "cyclic.liquefied_strain_rate");
+  }
   CycleRecord record;
   int direction = +1;  // first loading towards positive gamma
   // The inertial mode sets its first rate from the first sample, after the first forces.
-  if (!rate.inertial)
-    set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate.max_rate_per_s}, true);
+  if (!rate->inertial)
+    set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate->max_rate_per_s}, true);
   bool done = false;
   auto stop = [&] {
     set_rates(s, BoundaryRates{}, true);
@@ -114,13 +121,23 @@ CycleRecord run_cycles(StageRun& run, LoadingLoop& loop, const CyclicSettings& s
   };
   while (!done) {
     loop.compute_forces();
-    loop.adapt_shear_rate(rate, direction);
+    loop.adapt_shear_rate(*rate, direction);
     const double gamma = loop.strain();
     if (control.check_due(loop.steps(), gamma, direction)) {
       const StressState st = stress_state(s);
       control.observe(s.time, gamma, st);
-      if (record.liquefaction_cycle < 0 && st.p < 0.05 * p0)
+      if (record.liquefaction_cycle < 0 && st.p < 0.05 * p0) {
         record.liquefaction_cycle = record.half_cycles;
+        if (set.liquefied_rate_set && !set.stop_at_liquefaction) {
+          const bool changes = set.liquefied_rate.max_rate_per_s != rate->max_rate_per_s;
+          rate = &set.liquefied_rate;
+          record.liquefied_rate_step = static_cast<int64_t>(s.step);
+          // The inertial mode sets its rate at its next sample. The same rate is left alone:
+          // the affine kick of a zero change reads the walls' rate back with round-off.
+          if (!rate->inertial && changes)
+            set_rates(s, BoundaryRates{Vec3::Zero(), direction * rate->max_rate_per_s}, true);
+        }
+      }
       if (set.stop_at_liquefaction && record.liquefaction_cycle >= 0) {
         // Where a study needs only the cycles to liquefaction, the rest would be wasted time.
         record.stopped_at_liquefaction = true;
@@ -146,7 +163,7 @@ CycleRecord run_cycles(StageRun& run, LoadingLoop& loop, const CyclicSettings& s
               stop();
             } else {
               direction = -direction;
-              const double new_rate = loop.controlled_shear_rate(rate, loop.last().p);
+              const double new_rate = loop.controlled_shear_rate(*rate, loop.last().p);
               set_rates(s, BoundaryRates{Vec3::Zero(), direction * new_rate}, true);
             }
             break;
@@ -161,6 +178,15 @@ CycleRecord run_cycles(StageRun& run, LoadingLoop& loop, const CyclicSettings& s
     loop.advance();
   }
   return record;
+}
+
+// Where cyclic.liquefied_strain_rate is set: the rate and the step it took over (-1: the
+// specimen never liquefied, or the stage stopped there).
+void add_liquefied_rate(nlohmann::json& summary, const CyclicSettings& set,
+                        const CycleRecord& record) {
+  if (!set.liquefied_rate_set) return;
+  summary["liquefied_strain_rate"] = set.liquefied_rate.max_rate_per_s;
+  summary["liquefied_rate_step"] = record.liquefied_rate_step;
 }
 
 // The stress mode: reversals at +-CSR p'0 or at +-cyclic.max_strain, the last unloading to
@@ -360,10 +386,14 @@ void cyclic(StageRun& run) {
   nlohmann::json summary;
   if (set.strain_control) {
     StrainControl control(set, start.p0, loop.strain());
-    summary = control.summary(run_cycles(run, loop, set, start.p0, control));
+    const CycleRecord record = run_cycles(run, loop, set, start.p0, control);
+    summary = control.summary(record);
+    add_liquefied_rate(summary, set, record);
   } else {
     StressControl control(set, start.p0);
-    summary = control.summary(run_cycles(run, loop, set, start.p0, control));
+    const CycleRecord record = run_cycles(run, loop, set, start.p0, control);
+    summary = control.summary(record);
+    add_liquefied_rate(summary, set, record);
   }
   finish_cyclic(run, loop, set.rate, std::move(summary));
 }

@@ -2,8 +2,8 @@
 // stage's convention (--to-strain G, the branches [b]-[e]), over a strain G towards the other
 // side of zero (--travel G: the recovery check's one-way shear of a liquefied state), or
 // monotonically from the start of the stage to +-monotonic.max_strain (--monotonic + or -).
-// The rate follows the section's rate_mode (monotonic, or cyclic for the branches): fixed, or
-// set from p' at every sample.
+// The rate follows the section's rate_mode (monotonic, or cyclic for the branches, at the
+// cyclic stage's rate after initial liquefaction): fixed, or set from p' at every sample.
 #include <cmath>
 #include <cstdio>
 
@@ -23,9 +23,13 @@ void shear(StageRun& run) {
   const bool monotonic = run.arguments.contains("monotonic");
   double reference, target;
   std::string series_name;
-  // The branches (--to-strain) continue the cyclic loading, so they shear as it does.
-  const std::string section = monotonic ? "monotonic" : "cyclic";
-  const ShearRateControl rate = monotonic ? monotonic_section.rate : cyclic_section.rate;
+  // The branches (--to-strain, --travel) shear the liquefied [a] on, so they shear as the
+  // cyclic stage does after initial liquefaction.
+  const std::string rate_key =
+      monotonic ? "monotonic.strain_rate"
+                : (cyclic_section.liquefied_rate_set ? "cyclic.liquefied_strain_rate"
+                                                     : "cyclic.strain_rate");
+  const ShearRateControl rate = monotonic ? monotonic_section.rate : cyclic_section.liquefied_rate;
   if (monotonic) {
     const std::string sign = run.arguments["monotonic"];
     reference = shear_displacement(s);  // strain counted from the start of the stage
@@ -45,7 +49,7 @@ void shear(StageRun& run) {
   }
   LoadingLoop loop(run, numerics, series_name, reference);
   // The inertial mode's target is checked against the limit with the configuration.
-  if (!rate.inertial) loop.check_quasi_static(rate.max_rate_per_s, section + ".strain_rate");
+  if (!rate.inertial) loop.check_quasi_static(rate.max_rate_per_s, rate_key);
   const double start = loop.strain();
   const int direction = target >= start ? +1 : -1;
   // The inertial mode sets its first rate from the first sample, after the first forces.

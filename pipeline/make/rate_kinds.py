@@ -32,6 +32,13 @@ KINDS = {
                "keys": {"fixed": ["cyclic.strain_rate"],
                         "inertial": ["cyclic.target_inertial_number", "cyclic.strain_rate"]},
                "inputs": ["consolidated"]},
+    # The cyclic stage from initial liquefaction on, and the branch shears: where
+    # cyclic.liquefied_strain_rate is 0 (the same rate throughout) its half is half of
+    # cyclic.strain_rate, for the liquefied part alone.
+    "liquefied": {"group": "cyclic",
+                  "keys": {"fixed": ["cyclic.liquefied_strain_rate"],
+                           "inertial": ["cyclic.liquefied_strain_rate"]},
+                  "inputs": ["consolidated"]},
     "reconsolidation": {"group": "reconsolidation",
                         "keys": {"fixed": ["reconsolidation.max_strain_rate"]},
                         "inputs": [RESIDUAL]},
@@ -41,7 +48,10 @@ KINDS = {
                                         "monotonic.strain_rate"]},
                   "inputs": ["consolidated", RECON]},
 }
-UNITS = {"max_strain_rate": "1/s", "strain_rate": "1/s", "target_inertial_number": "-"}
+UNITS = {"max_strain_rate": "1/s", "strain_rate": "1/s", "liquefied_strain_rate": "1/s",
+         "target_inertial_number": "-"}
+# A rate key whose 0 means "the rate of this other key".
+FALLBACK = {"cyclic.liquefied_strain_rate": "cyclic.strain_rate"}
 
 # The findings' metrics (analysis/ensemble.py's seeds.csv columns) and the paired difference
 # within which a rate passes: cycles, strains (fractions), P_s/P_r (fractions), Z, A.
@@ -56,11 +66,13 @@ TOLERANCES = {"N_L": 0.5, "cycles_to_a": 0.5,
               "Z_recovery": 0.1,
               "A_cons": 0.05, **{m: 0.05 for m in A_RESIDUAL}}
 # Which metrics judge a kind: the consolidation sets every later state; the cyclic stage (and
-# the branch shears, which run at cyclic.strain_rate) everything from [a] on; the
-# reconsolidation and the monotonic shear the anisotropy they are read by.
+# the branch shears, which run at its liquefied rate) everything from [a] on, its liquefied
+# part everything after the onset; the reconsolidation and the monotonic shear the anisotropy
+# they are read by.
 METRICS = {
     "consolidation": CYCLIC_METRICS + ["A_cons"] + A_RESIDUAL,
     "cyclic": CYCLIC_METRICS + A_RESIDUAL,
+    "liquefied": [m for m in CYCLIC_METRICS if m != "N_L"] + A_RESIDUAL,
     "reconsolidation": A_RESIDUAL,
     "monotonic": ["A_cons"] + A_RESIDUAL,
 }
@@ -95,6 +107,8 @@ def value(resolved, key):
         raise RateError(f"the experiment has no key '{key}'")
     if isinstance(number, bool) or not isinstance(number, (int, float)):
         raise RateError(f"{key} is not a number: {number!r}")
+    if number == 0 and key in FALLBACK:
+        return value(resolved, FALLBACK[key])
     return float(number)
 
 

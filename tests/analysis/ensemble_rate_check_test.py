@@ -110,6 +110,17 @@ class RateKinds(unittest.TestCase):
         self.assertEqual(rate_kinds.scaled("consolidation",
                                            {"consolidation": {"max_strain_rate": 1.0}}, 0.5),
                          [("consolidation.max_strain_rate", 0.5)])
+        # The liquefied part's 0 is cyclic.strain_rate: its half is half of that rate.
+        unset = {"cyclic": {"strain_rate": 10.0, "rate_mode": "fixed",
+                            "liquefied_strain_rate": 0.0}}
+        self.assertEqual(rate_kinds.scaled("liquefied", unset, 0.5),
+                         [("cyclic.liquefied_strain_rate", 5.0)])
+        own = {"cyclic": {"strain_rate": 10.0, "rate_mode": "fixed",
+                          "liquefied_strain_rate": 2.0}}
+        self.assertEqual(rate_kinds.scaled("liquefied", own, 0.5),
+                         [("cyclic.liquefied_strain_rate", 1.0)])
+        self.assertEqual(rate_kinds.scaled("cyclic", own, 0.5), [("cyclic.strain_rate", 5.0)])
+        self.assertNotIn("N_L", rate_kinds.METRICS["liquefied"])
         with self.assertRaisesRegex(rate_kinds.RateError, "no stage kind 'specimen'"):
             rate_kinds.scaled("specimen", fixed, 0.5)
         with self.assertRaisesRegex(rate_kinds.RateError, "positive"):

@@ -6,10 +6,13 @@ with Debian's python3):
   - cyclic.end 'residual_strain': after initial liquefaction, the first tau = 0 after a
     reversal at -tau_amp where gamma_zx <= cyclic.end_strain, with |tau| there within 5 % of
     tau_amp; when that never comes, tau = 0 after cyclic.max_cycles, a warning on stderr and
-    the summary's end 'max_cycles'.
+    the summary's end 'max_cycles';
+  - cyclic.liquefied_strain_rate: the boundary's rate from initial liquefaction on, and that
+    of a branch shear from the state; set to cyclic.strain_rate it keeps every bit.
 
 Usage: cyclic_end_test.py SOURCE_DIR BIN_DIR
 """
+import csv
 import json
 import os
 import subprocess
@@ -59,6 +62,44 @@ class CyclicEnd(unittest.TestCase):
                    out, "--events", events, *sets)
         state = json.loads(run("dem-inspect", out, "--json").stdout)
         return last_event(events)["summary"], state, done.stderr
+
+    def series(self, checkpoint, stage):
+        path = checkpoint + ".csv"
+        run("dem-series", checkpoint, "--csv", path)
+        with open(path, newline="") as f:
+            return [r for r in csv.DictReader(f) if r["stage"] == stage]
+
+    def test_the_liquefied_rate_takes_over_at_initial_liquefaction(self):
+        # tiny's cyclic.strain_rate is 20 1/s; CSR 0.45 liquefies it in its third cycle
+        residual = ['cyclic.end="residual_strain"', "cyclic.end_strain=-0.004",
+                    "cyclic.max_cycles=20", "cyclic.csr=0.45"]
+        summary, _, _ = self.cyclic("liquefied_half", *residual, "cyclic.liquefied_strain_rate=10")
+        switch = summary["liquefied_rate_step"]
+        self.assertEqual(summary["liquefied_strain_rate"], 10)
+        self.assertGreater(switch, 0)
+        self.assertEqual(summary["end"], "residual_strain")
+        rows = self.series(os.path.join(self.dir, "liquefied_half.h5"), "cyclic")
+        # shear_rate is the walls' rate read back: within round-off of the imposed one
+        before = {abs(float(r["shear_rate"])) for r in rows if int(r["step"]) < switch}
+        after = {abs(float(r["shear_rate"])) for r in rows if int(r["step"]) >= switch}
+        self.assertTrue(before and after)
+        for rate in before:
+            self.assertAlmostEqual(rate, 20.0, delta=1e-9)
+        for rate in after:
+            self.assertAlmostEqual(rate, 10.0, delta=1e-9)
+        # The branch shear from the liquefied state runs at the liquefied rate.
+        branch = os.path.join(self.dir, "branch.h5")
+        run("dem-shear", "--config", self.config, "--in",
+            os.path.join(self.dir, "liquefied_half.h5"), "--out", branch, "--to-strain",
+            "-0.03", "--set", "cyclic.liquefied_strain_rate=10")
+        rates = {abs(float(r["shear_rate"])) for r in self.series(branch, "shear_to_-0.030000")}
+        self.assertTrue(rates)
+        for rate in rates:
+            self.assertAlmostEqual(rate, 10.0, delta=1e-9)
+        # The same rate as before the onset leaves the stage as it is without the key.
+        _, plain, _ = self.cyclic("liquefied_unset", *residual)
+        _, same, _ = self.cyclic("liquefied_same", *residual, "cyclic.liquefied_strain_rate=20")
+        self.assertEqual(plain["state_hash"], same["state_hash"])
 
     def test_the_default_end_is_the_count_of_cycles(self):
         summary, _, _ = self.cyclic("count")

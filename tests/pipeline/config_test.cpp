@@ -431,7 +431,7 @@ json full_config() {
                "stop_at_liquefaction": true, "end": "residual_strain",
                "end_strain": -0.05, "max_cycles": 12, "rate_mode": "inertial", "samples_per_cycle": 64,
                "target_inertial_number": 5e-5, "rate_floor_pressure": 2e3,
-               "control": "strain", "strain_amplitude": 2e-4},
+               "control": "strain", "strain_amplitude": 2e-4, "liquefied_strain_rate": 2.5},
     "branches": {"residual_strains": [-0.01, 0.01], "names": ["neg", "pos"]},
     "monotonic": {"strain_rate": 3.0, "max_strain": 0.3, "rate_mode": "inertial",
                   "target_inertial_number": 5e-5, "rate_floor_pressure": 2e3},

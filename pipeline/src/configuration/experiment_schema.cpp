@@ -304,6 +304,14 @@ Schema build_experiment_schema() {
         "engineering shear strain rate d(gamma_zx)/dt (1/s)")
       .require()
       .greater_than(0);
+  s.add("cyclic.liquefied_strain_rate", ValueType::number,
+        "strain rate from initial liquefaction (the first check with p' < 0.05 p0) to the end "
+        "of the stage, and of the branch shears from [a] (1/s); in rate_mode 'inertial' the "
+        "cap there; 0: cyclic.strain_rate throughout. The liquefied half-cycles travel far at "
+        "p' near 0, where the viscous forces set the path, so that part of the stage has a rate "
+        "of its own to check")
+      .at_least(0)
+      .default_to(0.0);
   s.add("cyclic.max_strain", ValueType::number,
         "strain limit of control 'stress': a half-cycle also ends when |gamma_zx| reaches "
         "this, as the double-amplitude limit of a laboratory test (fraction)")

@@ -80,6 +80,10 @@ CyclicSettings cyclic_settings(const nlohmann::json& config) {
   s.end_strain = number_at(config, "cyclic.end_strain");
   s.max_cycles = integer_at(config, "cyclic.max_cycles");
   s.rate = shear_rate_control(config, "cyclic");
+  s.liquefied_rate = s.rate;
+  const double liquefied = number_at(config, "cyclic.liquefied_strain_rate");
+  s.liquefied_rate_set = liquefied > 0.0;
+  if (s.liquefied_rate_set) s.liquefied_rate.max_rate_per_s = liquefied;
   return s;
 }
 

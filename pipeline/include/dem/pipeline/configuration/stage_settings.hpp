@@ -76,7 +76,11 @@ struct CyclicSettings {
   bool end_on_residual_strain = false;
   double end_strain = 0.0;  // fraction, negative
   int64_t max_cycles = 0;   // count
-  ShearRateControl rate;
+  ShearRateControl rate;    // before initial liquefaction
+  // From initial liquefaction on, and in the branch shears from [a]: cyclic.strain_rate, or
+  // cyclic.liquefied_strain_rate where that is set (then also the inertial mode's cap).
+  ShearRateControl liquefied_rate;
+  bool liquefied_rate_set = false;  // cyclic.liquefied_strain_rate > 0
 };
 CyclicSettings cyclic_settings(const nlohmann::json& config);
 
