@@ -70,6 +70,13 @@ add_test(NAME e2e.cyclic_end
                  ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(e2e.cyclic_end PROPERTIES LABELS e2e TIMEOUT 300
                      ENVIRONMENT ${dem_test_environment})
+# make onset-rate-check's tables on real stages: tiny's cyclic stage to initial liquefaction
+# for three seeds at two rates, paired by seed (seconds).
+add_test(NAME e2e.onset_rate_check
+         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/e2e/onset_rate_check_test.py
+                 ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(e2e.onset_rate_check PROPERTIES LABELS e2e TIMEOUT 300
+                     ENVIRONMENT ${dem_test_environment})
 # make ensemble EXP=tiny with two seeds (the whole DAG twice, figures, the ensemble's tables).
 add_test(NAME e2e.ensemble
          COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/e2e/ensemble_test.py
