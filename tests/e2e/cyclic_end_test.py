@@ -15,20 +15,17 @@ Usage: cyclic_end_test.py SOURCE_DIR BIN_DIR
 import csv
 import json
 import os
-import subprocess
 import sys
 import tempfile
 import unittest
+
+import make_driver
 
 SOURCE = BIN = None  # set from the command line
 
 
 def run(*args):
-    done = subprocess.run([os.path.join(BIN, args[0])] + list(args[1:]), capture_output=True,
-                          text=True)
-    if done.returncode != 0:
-        raise AssertionError(f"{' '.join(args)} failed: {done.stderr.strip()[-400:]}")
-    return done
+    return make_driver.stage(BIN, *args)
 
 
 def last_event(events):

@@ -1,5 +1,6 @@
 """What the end-to-end tests that drive make as a user would share: make run in the source
-folder with a given build folder, outside any enclosing make, and a CSV file read whole."""
+folder with a given build folder, outside any enclosing make, a stage binary run with its
+error's tail as the failure, and a CSV file read whole."""
 import csv
 import os
 import subprocess
@@ -13,6 +14,16 @@ def make(source, build, *args):
     return subprocess.run(["make", "--no-print-directory", "-C", source, "-j2", "-o", "build",
                            f"BUILD={build}", "PYTHON=/usr/bin/python3", *args],
                           capture_output=True, text=True, env=environment)
+
+
+def stage(bin_dir, executable, *args):
+    """bin_dir/executable with args; an AssertionError with the end of its stderr where it
+    fails."""
+    done = subprocess.run([os.path.join(bin_dir, executable), *args], capture_output=True,
+                          text=True)
+    if done.returncode != 0:
+        raise AssertionError(f"{executable} {' '.join(args)} failed: {done.stderr.strip()[-400:]}")
+    return done
 
 
 def read_csv(path):

@@ -14,17 +14,15 @@ import sys
 import tempfile
 import unittest
 
+import make_driver
+
 SOURCE = BIN = None  # set from the command line
 RATES = (20.0, 10.0)  # tiny's cyclic.strain_rate and its half (1/s)
 SEEDS = (1, 2, 3)
 
 
 def run(*args):
-    done = subprocess.run([os.path.join(BIN, args[0])] + list(args[1:]), capture_output=True,
-                          text=True)
-    if done.returncode != 0:
-        raise AssertionError(f"{' '.join(args)} failed: {done.stderr.strip()[-400:]}")
-    return done
+    return make_driver.stage(BIN, *args)
 
 
 def read_csv(path):
