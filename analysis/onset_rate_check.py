@@ -122,17 +122,20 @@ def check_rows(runs):
     return rows
 
 
+def run_table(runs):
+    """onset_rates.csv's rows (RUN_COLUMNS), the fastest rate first, each by seed."""
+    return [[runs[rate][seed][c] for c in RUN_COLUMNS]
+            for rate in sorted(runs, reverse=True) for seed in sorted(runs[rate])]
+
+
 def markdown(runs, rows):
-    run_rows = [runs[rate][seed] for rate in sorted(runs, reverse=True)
-                for seed in sorted(runs[rate])]
     lines = ["# The cyclic stage's rate before initial liquefaction", "",
              "Each seed's cyclic stage stopped at initial liquefaction (p′ < 0.05 p′₀), at each "
              "rate (`analysis/onset_rate_check.py`). N_L: the cycles at the last reversal plus "
              "half a cycle times the share of the current half-cycle done (steps, against the "
              "previous half-cycle's). Stage time `wall_s` on the threads named (several stages "
              "shared the cores).", "",
-             *ensemble.markdown_table(RUN_COLUMNS, [[r[c] for c in RUN_COLUMNS]
-                                                    for r in run_rows]),
+             *ensemble.markdown_table(RUN_COLUMNS, run_table(runs)),
              "", "## Each rate against its half, paired by seed", "",
              "The median over the seeds of N_L(half) − N_L(rate), its bootstrap 95 % CI "
              "(`scipy.stats.bootstrap`, as `summary.csv`'s) and the verdict against the "
@@ -152,10 +155,8 @@ def main():
         runs = read_sweep(args.sweep, args.bin)
         rows = check_rows(runs)
         os.makedirs(args.out, exist_ok=True)
-        run_rows = [[runs[rate][seed][c] for c in RUN_COLUMNS]
-                    for rate in sorted(runs, reverse=True) for seed in sorted(runs[rate])]
         write_if_changed(os.path.join(args.out, "onset_rates.csv"),
-                         ensemble.csv_text(RUN_COLUMNS, run_rows))
+                         ensemble.csv_text(RUN_COLUMNS, run_table(runs)))
         write_if_changed(os.path.join(args.out, "onset_rate_check.csv"),
                          ensemble.csv_text(erc.COLUMNS, [[r[c] for c in erc.COLUMNS]
                                                          for r in rows]))
