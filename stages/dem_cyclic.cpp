@@ -383,18 +383,16 @@ void cyclic(StageRun& run) {
   const CyclicStart start = read_start(run);
   const CyclicSettings& set = start.section;
   LoadingLoop loop(run, start.numerics, "cyclic", start.strain_reference_m);
-  nlohmann::json summary;
-  if (set.strain_control) {
-    StrainControl control(set, start.p0, loop.strain());
+  // Either mode's cycles and summary, with the liquefied rate's keys.
+  auto cycles_with = [&](auto&& control) {
     const CycleRecord record = run_cycles(run, loop, set, start.p0, control);
-    summary = control.summary(record);
+    nlohmann::json summary = control.summary(record);
     add_liquefied_rate(summary, set, record);
-  } else {
-    StressControl control(set, start.p0);
-    const CycleRecord record = run_cycles(run, loop, set, start.p0, control);
-    summary = control.summary(record);
-    add_liquefied_rate(summary, set, record);
-  }
+    return summary;
+  };
+  nlohmann::json summary = set.strain_control
+                               ? cycles_with(StrainControl(set, start.p0, loop.strain()))
+                               : cycles_with(StressControl(set, start.p0));
   finish_cyclic(run, loop, set.rate, std::move(summary));
 }
 
