@@ -22,7 +22,7 @@ writes into --out (docs/reproduction/ for the paper run):
                      where the run has them
 The output folder is replaced as a whole (written beside it, then renamed), so a failure
 never leaves a half-published result. Entries of the old folder that this script does not
-write (OWN below: other publications placed beside it, such as calibration/ or modulus-quick/)
+write (OWN below: other publications placed beside it, such as calibration/ or archive/)
 are carried over unchanged.
 """
 import argparse

@@ -571,7 +571,8 @@ def experiment_rule(study, point, repository, first=True):
     whole DAG with the monotonic shears of every point but the study's first stopped at the
     stage's "monotonic_strain" (the DAG's SETS monotonic.max_strain), where the experiment's
     own monotonic.max_strain is larger: what the findings read (the anisotropy A at 1, 2 and 3 %) without
-    the strain that only the figures of the first seed show."""
+    the strain that only the figures of the first seed show. With a "rate_kind" (make
+    ensemble-rate-check) the first point stops there too: its figures are the ensemble's."""
     overrides = dict(point["overrides"])
     if set(overrides) - {"numerics.seed"} or "numerics.seed" not in overrides:
         raise SweepError(f"point '{point['name']}': an experiment point sets numerics.seed only")
@@ -605,7 +606,9 @@ def experiment_rule(study, point, repository, first=True):
         goals = [os.path.join(folder, "mono_cons_pos.h5"), os.path.join(folder, "mono_cons_neg.h5")]
     elif scope in ("all", "findings"):
         goals = ["run-experiment"]
-        if scope == "findings" and not first:
+        # A rate check's seeds read only the findings, the first's figures being the
+        # ensemble's: every seed of it stops there.
+        if scope == "findings" and (not first or kind != "none"):
             strain = point["stage"].get("monotonic_strain")
             if isinstance(strain, bool) or not isinstance(strain, (int, float)) or strain <= 0:
                 raise SweepError(f"point '{point['name']}': scope findings needs a positive "

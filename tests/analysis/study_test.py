@@ -224,8 +224,10 @@ class SideStudies(unittest.TestCase):
                                                  "kind": "cyclic", "reuse": reuse})
         text = open(study.write_study_makefile(half, self.bin, repository=SOURCE),
                     encoding="utf-8").read()
-        # tiny's cyclic.strain_rate is 20 1/s; the second seed keeps the shortened shears
-        self.assertIn("SEED=1 SETS=cyclic.strain_rate=10.0 run-experiment", text)
+        # tiny's cyclic.strain_rate is 20 1/s; every seed, the first too, shortens its shears
+        # (the figures are the ensemble's)
+        self.assertIn("SEED=1 'SETS=monotonic.max_strain=0.004 cyclic.strain_rate=10.0' "
+                      "run-experiment", text)
         self.assertIn("SEED=2 'SETS=monotonic.max_strain=0.004 cyclic.strain_rate=10.0' "
                       "run-experiment", text)
         self.assertIn(f"rate_kinds.py link-run {os.path.join(reuse, 'tiny-seed2')} "
@@ -242,7 +244,7 @@ class SideStudies(unittest.TestCase):
         inertial["cyclic"] = {**self.tiny["cyclic"], "rate_mode": "inertial"}
         point = dict(half["points"][0])
         words = study.experiment_rule({**half, "resolved": inertial}, point, SOURCE)[3]
-        self.assertIn("SETS=cyclic.target_inertial_number=5e-05 cyclic.strain_rate=10.0", words)
+        self.assertIn("cyclic.target_inertial_number=5e-05 cyclic.strain_rate=10.0'", words)
 
     def test_bad_variables_and_studies_are_refused_with_one_line(self):
         bad = os.path.join(self.scratch.name, "bad.json")
