@@ -20,7 +20,7 @@ $(error LAUNCH must be local or slurm, not '$(LAUNCH)')
 endif
 
 .PHONY: all help deps build test test-sanitize bench stress soak bench-accuracy reproduction seeds timeline ensemble-timeline \
-  ensemble ensemble-rate-check ensemble-rate-kind rate-check rate-ladder dashpot-diagnostics liquefaction-check recovery-check clean format quick paper paper-lab-void-ratio run-experiment docs-reference sweep \
+  ensemble ensemble-density ensemble-rate-check ensemble-rate-kind rate-check rate-ladder dashpot-diagnostics liquefaction-check recovery-check clean format quick paper paper-lab-void-ratio run-experiment docs-reference sweep \
   calibrate modulus-curve modulus-curve-only density-range bench-states stage-rates fuzz-scenes
 
 all: quick ## the default: install missing packages, build, run the quick study with figures
@@ -250,6 +250,15 @@ ensemble: build ## the DAG of EXP once per seed in SEEDS, then the findings' med
 	$(PYTHON) analysis/ensemble.py $(foreach s,$(ENSEMBLE_SEEDS),$(RUNS)/$(EXP)-seed$(s)) \
 	  --out $(ENSEMBLE_OUT) $(if $(ENSEMBLE_CALIBRATED),--calibrated $(ENSEMBLE_CALIBRATED)) \
 	  $(if $(wildcard $(FIG_DENSITY_RANGE)),--density-range $(FIG_DENSITY_RANGE))
+
+# N(D_r): N_L and cycles to [a] against the relative density, one point per ensemble
+# (make ensemble's output folders in ENSEMBLES), into DENSITY_OUT: density_points.csv,
+# density_seeds.csv, n_dr.md, n_dr.png (analysis/ensemble_density.py; reads only).
+ENSEMBLES ?=
+DENSITY_OUT ?= $(RUNS)/ensemble-density
+ensemble-density: ## N_L and cycles to [a] against D_r over the ENSEMBLES folders of make ensemble: DENSITY_OUT/n_dr.md
+	@test -n "$(ENSEMBLES)" || { echo "ensemble-density: set ENSEMBLES to make ensemble's output folders" >&2; exit 2; }
+	$(PYTHON) analysis/ensemble_density.py $(ENSEMBLES) --out $(DENSITY_OUT)
 
 # The rate of each stage kind chosen on the ensemble: the ensemble of make ensemble (run first,
 # resumed), then for each kind of RATE_KINDS (default RATE_KIND, cyclic; also consolidation,
