@@ -236,17 +236,20 @@ seeds: build ## the DAG of EXP once per seed in SEEDS, and the anisotropy spread
 # summary.csv (median, bootstrap CI, the paper's value, calibrated or predicted, verdict),
 # ensemble.md, series/a_seed<n>.csv, stages.csv. ENSEMBLE_SCOPE=findings (the default) stops
 # the monotonic shears of every seed but the first at ENSEMBLE_STRAIN (A is read at 1, 2 and 3 %; the
-# first seed keeps the experiment's monotonic.max_strain for Figs 7-8); all runs every seed in
+# first seed, or ENSEMBLE_FIGURE_SEED where set, keeps the experiment's monotonic.max_strain for
+# Figs 7-8: set it to rerun a subset of an ensemble's seeds); all runs every seed in
 # full. ENSEMBLE_CALIBRATED names the calibrated metrics (default: experiments/reference/paper-values.json's
 # list). Publishing the paper's ensemble: ENSEMBLE_OUT=docs/reproduction/ensemble.
 ENSEMBLE_SEEDS = $(if $(filter file,$(origin SEEDS)),$(if $(filter tiny,$(EXP)),1 2,1 2 3 4 5 6 7 8),$(SEEDS))
 ENSEMBLE_SCOPE ?= findings
 ENSEMBLE_STRAIN ?= 0.03
+ENSEMBLE_FIGURE_SEED ?= 0
 ENSEMBLE_OUT ?= $(RUNS)/$(EXP)-ensemble
 ENSEMBLE_CALIBRATED ?=
 ensemble: build ## the DAG of EXP once per seed in SEEDS, then the findings' median, CI and verdict over the seeds (runs/<EXP>-ensemble/)
 	$(call run_study,experiments/studies/ensemble.json,--var "seeds=$(ENSEMBLE_SEEDS)" \
-	  --var scope=$(ENSEMBLE_SCOPE) --var strain=$(ENSEMBLE_STRAIN))
+	  --var scope=$(ENSEMBLE_SCOPE) --var strain=$(ENSEMBLE_STRAIN) \
+	  --var figure_seed=$(ENSEMBLE_FIGURE_SEED))
 	$(PYTHON) analysis/ensemble.py $(foreach s,$(ENSEMBLE_SEEDS),$(RUNS)/$(EXP)-seed$(s)) \
 	  --out $(ENSEMBLE_OUT) $(if $(ENSEMBLE_CALIBRATED),--calibrated $(ENSEMBLE_CALIBRATED)) \
 	  $(if $(wildcard $(FIG_DENSITY_RANGE)),--density-range $(FIG_DENSITY_RANGE))

@@ -581,6 +581,16 @@ def experiment_rule(study, point, repository, first=True):
     base = ["$(MAKE)", "--no-print-directory", "-C", repository, f"EXP={study['experiment']}",
             f"RUNS={runs}"]
     scope = point["stage"].get("scope", "all")
+    # The seed whose figures are shown runs the experiment's own monotonic.max_strain: the
+    # stage's "figure_seed", or, where that is 0 or absent, the study's first point. Naming it
+    # lets a subset of an ensemble's seeds run again without a new first seed's long shears.
+    figure_seed = point["stage"].get("figure_seed", 0)
+    if isinstance(figure_seed, bool) or not isinstance(figure_seed, (int, float)) \
+            or figure_seed < 0 or figure_seed != int(figure_seed):
+        raise SweepError(f"point '{point['name']}': 'figure_seed' must be a seed (an integer "
+                         f"> 0) or 0 for the first point's, got {figure_seed!r}")
+    if figure_seed:
+        first = seed == int(figure_seed)
     sets = []
     recipe = []
     kind = point["stage"].get("rate_kind", "none")

@@ -213,6 +213,21 @@ class SideStudies(unittest.TestCase):
         text = open(study.write_study_makefile(longer, self.bin, repository=SOURCE),
                     encoding="utf-8").read()
         self.assertNotIn("SETS=", text)
+        # a named figure seed: a subset of an ensemble's seeds keeps their shortened shears
+        subset = self.load("ensemble", {"seeds": "3 4", "strain": "0.004", "figure_seed": "1"})
+        text = open(study.write_study_makefile(subset, self.bin, repository=SOURCE),
+                    encoding="utf-8").read()
+        self.assertIn("SEED=3 SETS=monotonic.max_strain=0.004 run-experiment", text)
+        self.assertIn("SEED=4 SETS=monotonic.max_strain=0.004 run-experiment", text)
+        named = self.load("ensemble", {"seeds": "3 1 2", "strain": "0.004", "figure_seed": "2"})
+        text = open(study.write_study_makefile(named, self.bin, repository=SOURCE),
+                    encoding="utf-8").read()
+        self.assertIn("SEED=2 run-experiment", text)
+        self.assertIn("SEED=3 SETS=monotonic.max_strain=0.004 run-experiment", text)
+        for bad in ("1.5", "-1"):
+            with self.assertRaisesRegex(study.SweepError, "figure_seed"):
+                broken = self.load("ensemble", {"seeds": "1", "figure_seed": bad})
+                study.write_study_makefile(broken, self.bin, repository=SOURCE)
         full = self.load("ensemble", {"seeds": "1 2", "strain": "0.004", "scope": "all"})
         text = open(study.write_study_makefile(full, self.bin, repository=SOURCE),
                     encoding="utf-8").read()
