@@ -21,10 +21,10 @@ FIG_STATES := $(basename $(notdir $(wildcard $(FIG_RUN)/*.h5)))
 # The material's density range of the experiment, for the relative density in the report's
 # summary: this machine's (make density-range), else the published one (paper:
 # docs/reproduction/density-range.csv, another: docs/reproduction/density-range-<name>/). A
-# seed's run uses its base experiment's, and paper-lab-void-ratio the paper's (the same grains
+# seed's run uses its base experiment's, and every paper-<name> the paper's (the same grains
 # and law: the range does not depend on how a specimen is generated).
 FIG_BASE_EXP := $(firstword $(subst -seed, ,$(EXP)))
-FIG_RANGE_EXP := $(patsubst paper-lab-void-ratio,paper,$(FIG_BASE_EXP))
+FIG_RANGE_EXP := $(if $(filter paper-%,$(FIG_BASE_EXP)),paper,$(FIG_BASE_EXP))
 FIG_DENSITY_RANGE := $(firstword $(wildcard $(RUNS)/density-range-$(FIG_RANGE_EXP)/density-range.csv   docs/reproduction/$(if $(filter paper,$(FIG_RANGE_EXP)),,density-range-$(FIG_RANGE_EXP)/)density-range.csv))
 # The specimen is left out of the fabric: a loose packing may have no contacts to take one of.
 FIG_TABLE_FILES := $(foreach s,$(FIG_STATES),$(FIG_TABLES)/$(s).series.csv \
