@@ -35,6 +35,7 @@ sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(HERE, "..", "pipeline", "make"))
 import ensemble  # noqa: E402
 import ensemble_rate_check as erc  # noqa: E402
+import report  # noqa: E402
 from experiment_stamps import write_if_changed  # noqa: E402
 
 RUN_COLUMNS = ["seed", "strain_rate_per_s", "N_L", "half_cycles", "stopped_at_liquefaction",
@@ -47,13 +48,9 @@ class OnsetError(Exception):
 
 
 def onset_cycles(reversal_steps, end_step):
-    """N_L of a stage stopped at initial liquefaction at end_step (module docstring)."""
-    count = len(reversal_steps)
-    if count == 0:
-        return 0.0
-    previous = reversal_steps[-1] - (reversal_steps[-2] if count >= 2 else 0)
-    share = min(1.0, (end_step - reversal_steps[-1]) / previous) if previous > 0 else 1.0
-    return 0.5 * count + 0.5 * share
+    """N_L of a stage stopped at initial liquefaction at end_step (module docstring;
+    report.onset_cycles, the rule of every N_L)."""
+    return report.onset_cycles(reversal_steps, end_step)
 
 
 def last_event(path):

@@ -61,7 +61,7 @@ def describe(rows, p0):
     rate = np.abs(rows["shear_rate"]) if "shear_rate" in rows else None
     return {
         "clock": clock,
-        "cycles_to_liquefaction": float(clock[initial]) if initial is not None else None,
+        "cycles_to_liquefaction": liq["initial_cycles"],
         "residual_strain": float(rows["strain_zx"][-1]),
         "max_inertial": float(np.nanmax(rows["inertial_number"])),
         "rate": float(np.nanmax(rate)) if rate is not None and rate.size else None,

@@ -125,13 +125,48 @@ def cycle_clock(rows):
     return clock, reversals
 
 
-def liquefaction(rows, p0):
-    """First sample with p' < 0.05 p'0 and first with double-amplitude strain >= 7.5 % (over
-    the current and previous half-cycle), with the cycles elapsed at each."""
+def onset_cycles(reversal_steps, onset_step, start_step=0):
+    """Cycles to an event at onset_step of a stage that started at start_step and reversed at
+    reversal_steps before it: half a cycle per reversal, plus half a cycle times the share of
+    the current half-cycle done, in steps against the previous half-cycle's (1 at most). The
+    share is read against the half-cycle before, not the one the event falls in, so that the
+    count depends on nothing after the event (a rate that changes there, for one)."""
+    count = len(reversal_steps)
+    if count == 0:
+        return 0.0
+    previous = reversal_steps[-1] - (reversal_steps[-2] if count >= 2 else start_step)
+    share = min(1.0, (onset_step - reversal_steps[-1]) / previous) if previous > 0 else 1.0
+    return 0.5 * count + 0.5 * share
+
+
+def engine_onset_step(tables):
+    """The step at which the cyclic stage found initial liquefaction, where its summary says
+    (liquefied_rate_step, written where cyclic.liquefied_strain_rate is set: its first check
+    with p' < 0.05 p'0, before the change of rate there moves p' by the dashpots' part), else
+    None."""
+    summary = event_summary(tables, "a", "cyclic") or {}
+    step = summary.get("liquefied_rate_step")
+    return int(step) if isinstance(step, (int, float)) and step >= 0 else None
+
+
+def liquefaction(rows, p0, onset_step=None):
+    """First sample with p' < 0.05 p'0 (or, with onset_step, the stage's own, the first sample
+    at or after it) and first with double-amplitude strain >= 7.5 % (over the current and
+    previous half-cycle), with the cycles elapsed at each; initial_cycles, N_L, by
+    onset_cycles (it depends on nothing after the onset)."""
     clock, reversals = cycle_clock(rows)
     out = {"clock": clock, "reversals": reversals}
-    below = np.nonzero(rows["p"] < LIQUEFACTION_RATIO * p0)[0]
-    out["initial"] = int(below[0]) if below.size else None
+    if onset_step is not None:
+        at = np.nonzero(rows["step"] >= onset_step)[0]
+    else:
+        at = np.nonzero(rows["p"] < LIQUEFACTION_RATIO * p0)[0]
+    out["initial"] = int(at[0]) if at.size else None
+    out["initial_cycles"] = None
+    if out["initial"] is not None:
+        step = onset_step if onset_step is not None else rows["step"][out["initial"]]
+        out["initial_cycles"] = onset_cycles(
+            [float(rows["step"][k]) for k in reversals if rows["step"][k] < step], float(step),
+            float(rows["step"][0]))
     out["min_p_ratio"] = float(np.min(rows["p"]) / p0)
     gamma = rows["strain_zx"]
     bounds = [0] + list(reversals)
@@ -554,7 +589,7 @@ def cyclic_summary(tables, tables_folder, summary_rows):
     cyclic_text = []
     if rows is not None and len(rows["p"]) > 2 and p0:
         amplitude = tb.shear_amplitude(rows) or float("nan")
-        liq = liquefaction(rows, p0)
+        liq = liquefaction(rows, p0, engine_onset_step(tables))
         clock, reversals = liq["clock"], liq["reversals"]
         residual_a = tables.residual_strain("a")
         summary = event_summary(tables, "a", "cyclic") or {}
@@ -567,7 +602,7 @@ def cyclic_summary(tables, tables_folder, summary_rows):
         summary_rows.append(("residual strain at [a]", pct(residual_a), "−5.1 %"))
         if liq["initial"] is not None:
             k = liq["initial"]
-            text = (f"{clock[k]:.2f} cycles (sample at step {int(rows['step'][k])}, "
+            text = (f"{liq['initial_cycles']:.2f} cycles (sample at step {int(rows['step'][k])}, "
                     f"γ = {pct(rows['strain_zx'][k])})")
         else:
             text = f"not reached (min p′/p′₀ = {liq['min_p_ratio']:.3f})"
@@ -585,8 +620,13 @@ def cyclic_summary(tables, tables_folder, summary_rows):
         stage_liq = summary.get("half_cycles_to_initial_liquefaction")
         cyclic_text.append(
             "Initial liquefaction is the first sample of the cyclic series with p′ < 0.05 p′₀ "
-            "(p′₀ = the consolidation target). Cycles are counted from the strain reversals: the "
-            "stage samples at every reversal, reversal k is k/2 cycles, linear in step between. "
+            "(p′₀ = the consolidation target), or, where the stage changed its rate there "
+            "(cyclic.liquefied_strain_rate), the step of its own check, before the new rate's "
+            "dashpot stress moves p′. Cycles are counted from the strain reversals: the stage "
+            "samples at every reversal, reversal k is k/2 cycles, linear in step between; the "
+            "cycles to initial liquefaction add to the last reversal before it half a cycle "
+            "times the share of its half-cycle done, in steps against the previous "
+            "half-cycle's, so that they depend on nothing after the onset. "
             "The double-amplitude strain at a sample is max γ − min γ over the current and the "
             "previous half-cycle. The stage's own check (every 10 steps, finer than the series) "
             f"recorded half_cycles_to_initial_liquefaction = {stage_liq} (−1: never).")

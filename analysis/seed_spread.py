@@ -60,14 +60,14 @@ def cyclic_phases(tables):
     if rows is None or len(rows["p"]) <= 2 or not p0:
         return None
     amplitude = tb.shear_amplitude(rows) or float("nan")
-    liq = report.liquefaction(rows, p0)
+    liq = report.liquefaction(rows, p0, report.engine_onset_step(tables))
     ph = report.phases(rows, p0, amplitude, liq)
     initial = liq["initial"]
     if initial is None:
         ph = {**ph, "zero": np.zeros_like(ph["zero"]), "entries": [], "exits": []}
     zero, back = ph["zero"], ph["recovered"]
     return {"rows": rows, "p0": p0, "amplitude": amplitude, "liquefaction": liq, "phases": ph,
-            "N_L": float(liq["clock"][initial]) if initial is not None else None,
+            "N_L": liq["initial_cycles"],
             "Ps_zero": median_or_none(rows["P_s"][zero]),
             "Pr_zero": median_or_none(rows["P_r"][zero]),
             "Ps_recovery": median_or_none(rows["P_s"][back]),

@@ -31,6 +31,33 @@ class DominantArc(unittest.TestCase):
         self.assertEqual(report.arcs_text(start, end), "170–190° / 350–10°")
 
 
+class InitialLiquefaction(unittest.TestCase):
+    def rows(self, later_half_cycle):
+        # a stage from step 1000: reversals at 1100 and 1300, then a half-cycle to 1300 +
+        # later_half_cycle; p' falls below 0.05 p'0 at step 1400
+        steps = np.array([1000, 1100, 1200, 1300, 1400, 1300 + later_half_cycle, 2000.0])
+        strain = np.array([0.0, 0.01, 0.0, -0.01, 0.0, 0.02, 0.0])
+        p = np.array([100, 80, 60, 40, 4, 3, 2.0])
+        return {"step": steps, "strain_zx": strain, "p": p}
+
+    def test_the_cycles_to_the_onset_depend_on_nothing_after_it(self):
+        # one reversal-to-reversal half-cycle of 200 steps before it: 100 of 200 is a quarter
+        for later in (300.0, 600.0):
+            liq = report.liquefaction(self.rows(later), 100.0)
+            self.assertEqual(liq["initial"], 4)
+            self.assertAlmostEqual(liq["initial_cycles"], 1.25)
+
+    def test_the_stages_own_onset_step_comes_before_the_series_sample(self):
+        # the stage found p' < 0.05 p'0 at step 1350; the first sample at or after it is 1400
+        liq = report.liquefaction(self.rows(300.0), 100.0, onset_step=1350)
+        self.assertEqual(liq["initial"], 4)
+        self.assertAlmostEqual(liq["initial_cycles"], 1.125)
+
+    def test_a_first_half_cycle_counts_from_the_stages_start(self):
+        self.assertAlmostEqual(report.onset_cycles([1100.0], 1150.0, 1000.0), 0.75)
+        self.assertEqual(report.onset_cycles([], 1050.0, 1000.0), 0.0)
+
+
 class InitialShearStiffness(unittest.TestCase):
     def test_linear_path_gives_its_slope_in_either_direction(self):
         import numpy as np
