@@ -30,7 +30,9 @@ import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(HERE, "..", "pipeline", "make"))
 import ensemble  # noqa: E402
+from experiment_stamps import write_if_changed  # noqa: E402
 
 METRICS = {"N_L": "cycles to initial liquefaction (p′ < 0.05 p′₀)",
            "cycles_to_a": "cycles to [a] (the residual-strain end)"}
@@ -174,13 +176,6 @@ def seed_table(seeds_by_ensemble):
             for name, seeds in seeds_by_ensemble.items() for s in seeds]
 
 
-def write_text(path, text):
-    tmp = path + ".tmp"
-    with open(tmp, "w", encoding="utf-8") as f:
-        f.write(text)
-    os.replace(tmp, path)
-
-
 def run(args):
     seeds_by_ensemble = {}
     for folder in args.ensembles:
@@ -191,11 +186,11 @@ def run(args):
     points = [row for name, seeds in seeds_by_ensemble.items()
               for row in point_rows(name, seeds)]
     os.makedirs(args.out, exist_ok=True)
-    write_text(os.path.join(args.out, "density_points.csv"),
+    write_if_changed(os.path.join(args.out, "density_points.csv"),
                ensemble.csv_text(POINT_COLUMNS, [[p[c] for c in POINT_COLUMNS] for p in points]))
-    write_text(os.path.join(args.out, "density_seeds.csv"),
+    write_if_changed(os.path.join(args.out, "density_seeds.csv"),
                ensemble.csv_text(SEED_COLUMNS, seed_table(seeds_by_ensemble)))
-    write_text(os.path.join(args.out, "n_dr.md"), markdown(points, seeds_by_ensemble))
+    write_if_changed(os.path.join(args.out, "n_dr.md"), markdown(points, seeds_by_ensemble))
     figure(points, seeds_by_ensemble, os.path.join(args.out, "n_dr.png"))
     return points
 
