@@ -47,10 +47,8 @@ class OnsetError(Exception):
     pass
 
 
-def onset_cycles(reversal_steps, end_step):
-    """N_L of a stage stopped at initial liquefaction at end_step (module docstring;
-    report.onset_cycles, the rule of every N_L)."""
-    return report.onset_cycles(reversal_steps, end_step)
+# N_L of a stage stopped at initial liquefaction at its end step: the rule of every N_L.
+onset_cycles = report.onset_cycles
 
 
 def last_event(path):
