@@ -240,17 +240,27 @@ seeds: build ## the DAG of EXP once per seed in SEEDS, and the anisotropy spread
 # Figs 7-8: set it to rerun a subset of an ensemble's seeds); all runs every seed in
 # full. ENSEMBLE_CALIBRATED names the calibrated metrics (default: experiments/reference/paper-values.json's
 # list). Publishing the paper's ensemble: ENSEMBLE_OUT=docs/reproduction/ensemble.
+# ENSEMBLE_OUT keeps each seed's tables (seeds/<EXP>-seed<n>/tables/); ENSEMBLE_WITH names
+# seeds of an earlier make ensemble into the same ENSEMBLE_OUT, made by the same engine, whose
+# run folders may be gone: they join the tables without running (SEEDS="5 6 7 8"
+# ENSEMBLE_WITH="1 2 3 4" adds four seeds to four published ones; the figure seed is then the
+# first of ENSEMBLE_WITH, so that none of SEEDS shears to the full strain).
 ENSEMBLE_SEEDS = $(if $(filter file,$(origin SEEDS)),$(if $(filter tiny,$(EXP)),1 2,1 2 3 4 5 6 7 8),$(SEEDS))
 ENSEMBLE_SCOPE ?= findings
 ENSEMBLE_STRAIN ?= 0.03
 ENSEMBLE_FIGURE_SEED ?= 0
 ENSEMBLE_OUT ?= $(RUNS)/$(EXP)-ensemble
 ENSEMBLE_CALIBRATED ?=
+ENSEMBLE_WITH ?=
+# The figure seed: ENSEMBLE_FIGURE_SEED where set, else the first of ENSEMBLE_WITH (an earlier
+# run's first seed), else 0 (the study's first point).
+ENSEMBLE_FIGURE = $(if $(filter-out 0,$(ENSEMBLE_FIGURE_SEED)),$(ENSEMBLE_FIGURE_SEED),$(if $(ENSEMBLE_WITH),$(firstword $(ENSEMBLE_WITH)),0))
 ensemble: build ## the DAG of EXP once per seed in SEEDS, then the findings' median, CI and verdict over the seeds (runs/<EXP>-ensemble/)
 	$(call run_study,experiments/studies/ensemble.json,--var "seeds=$(ENSEMBLE_SEEDS)" \
 	  --var scope=$(ENSEMBLE_SCOPE) --var strain=$(ENSEMBLE_STRAIN) \
-	  --var figure_seed=$(ENSEMBLE_FIGURE_SEED))
+	  --var figure_seed=$(ENSEMBLE_FIGURE))
 	$(PYTHON) analysis/ensemble.py $(foreach s,$(ENSEMBLE_SEEDS),$(RUNS)/$(EXP)-seed$(s)) \
+	  $(foreach s,$(ENSEMBLE_WITH),$(ENSEMBLE_OUT)/seeds/$(EXP)-seed$(s)) \
 	  --out $(ENSEMBLE_OUT) $(if $(ENSEMBLE_CALIBRATED),--calibrated $(ENSEMBLE_CALIBRATED)) \
 	  $(if $(wildcard $(FIG_DENSITY_RANGE)),--density-range $(FIG_DENSITY_RANGE))
 
@@ -272,10 +282,14 @@ ensemble-density: ## N_L and cycles to [a] against D_r over the ENSEMBLES folder
 # follows them run again, from the same input checkpoints. Then analysis/ensemble_rate_check.py
 # pairs the runs by seed: ENSEMBLE_OUT/rate_check.csv (the median paired difference of each
 # metric the kind is judged by, its bootstrap CI, the tolerance, the verdict), rate_check.md
-# and rate_check_pairs.csv.
+# and rate_check_pairs.csv. RATE_FACTOR (default 0.5) scales the rate keys instead by another
+# factor below 1: a factor within 10^-6 of 1 changes no rate that matters, so its pairs measure
+# how far two runs of one rate drift apart (the chaos floor a metric's tolerance must clear);
+# its runs go to $(RUNS)/<EXP>-rate-<kind>-x<factor>/.
 RATE_KIND ?= cyclic
 RATE_KINDS ?= $(RATE_KIND)
-RATE_RUNS = $(RUNS)/$(EXP)-rate-$(1)
+RATE_FACTOR ?= 0.5
+RATE_RUNS = $(RUNS)/$(EXP)-rate-$(1)$(if $(filter-out 0.5,$(RATE_FACTOR)),-x$(RATE_FACTOR))
 ensemble-rate-check: build ## the ensemble again with each stage kind of RATE_KINDS (cyclic) at half its rate, paired by seed: ENSEMBLE_OUT/rate_check.csv
 	$(MAKE) --no-print-directory -o build ensemble
 	+@for kind in $(RATE_KINDS); do \
@@ -289,7 +303,7 @@ ensemble-rate-check: build ## the ensemble again with each stage kind of RATE_KI
 ensemble-rate-kind:
 	$(call run_study,experiments/studies/ensemble-rate-check.json,--runs $(call RATE_RUNS,$(RATE_KIND)) \
 	  --var "seeds=$(ENSEMBLE_SEEDS)" --var scope=$(ENSEMBLE_SCOPE) --var strain=$(ENSEMBLE_STRAIN) \
-	  --var kind=$(RATE_KIND) --var reuse=$(RUNS))
+	  --var kind=$(RATE_KIND) --var factor=$(RATE_FACTOR) --var reuse=$(RUNS))
 
 # The cyclic stage's rate before initial liquefaction over seeds: ONSET_SWEEP's cyclic stages
 # stopped at initial liquefaction per seed and rate (make sweep), then

@@ -25,6 +25,10 @@ leaves; the seed is the folder name's -seed<n>) and writes into FOLDER:
   ensemble_contacts.png   P_s, P_r and Z against strain, every seed and the ensemble's band
   ensemble_anisotropy.png A against residual strain before and after reconsolidation, every
                           seed, the median and its CI
+  seeds/<exp>-seed<n>/tables/
+                       each seed's tables as read here, so that a later ensemble.py (make
+                       ensemble's ENSEMBLE_WITH) can take a seed whose run folder is gone: a
+                       RUN_FOLDER may be such a published seeds/<exp>-seed<n>
 
 Units: SI and fractions (strains, P_s, P_r, D_r) in the CSV files, except the columns named
 _kPa. Every file is written to a temporary and renamed. Reads only: it starts no stage.
@@ -36,7 +40,9 @@ import json
 import math
 import os
 import re
+import shutil
 import sys
+import tempfile
 import warnings
 
 import numpy as np
@@ -595,6 +601,10 @@ def run(args):
         seeds.append((seed, tb.Tables(tables_folder)))
     if len({s for s, _ in seeds}) != len(seeds):
         raise EnsembleError("two run folders have the same seed")
+    # In seed order, whichever folders they come from (ENSEMBLE_WITH's published ones too).
+    order = sorted(range(len(seeds)), key=lambda k: seeds[k][0])
+    seeds = [seeds[k] for k in order]
+    args.runs = [args.runs[k] for k in order]
     seed_rows = [seed_row(t, s, bounds) for s, t in seeds]
     summary = summary_rows(seed_rows, paper, calibrated)
     stages = [row for s, t in seeds for row in stage_rows(t, s)]
@@ -623,6 +633,7 @@ def run(args):
     anisotropy_figure([(s, residual_points(t)) for s, t in seeds],
                       [(s, residual_points(t, after_reconsolidation=True)) for s, t in seeds],
                       summary, os.path.join(out, "ensemble_anisotropy.png"))
+    keep_tables([folder for folder in args.runs], out)
     ends = [(r["seed"], r["cyclic_end"]) for r in seed_rows]
     repository = os.path.abspath(os.path.join(HERE, ".."))
     shown = os.path.abspath(args.paper)
@@ -633,9 +644,37 @@ def run(args):
     return len(seed_rows)
 
 
+def keep_tables(folders, out):
+    """Copy each seed's tables into out/seeds/<folder name>/tables/, each seed's folder
+    written beside it and renamed, so that a failure leaves the previous copy whole. A folder
+    that is that copy already is left as it is."""
+    root = os.path.join(out, "seeds")
+    os.makedirs(root, exist_ok=True)
+    for folder in folders:
+        name = os.path.basename(folder.rstrip("/"))
+        target = os.path.join(root, name)
+        if os.path.realpath(folder) == os.path.realpath(target):
+            continue
+        staging = tempfile.mkdtemp(prefix=f".{name}.", dir=root)
+        try:
+            os.makedirs(os.path.join(staging, "tables"))
+            source = os.path.join(folder, "tables")
+            for entry in sorted(os.listdir(source)):
+                path = os.path.join(source, entry)
+                if os.path.isfile(path) and not entry.endswith(".tmp"):
+                    shutil.copy2(path, os.path.join(staging, "tables", entry))
+            if os.path.isdir(target):
+                shutil.rmtree(target)
+            os.replace(staging, target)
+        finally:
+            if os.path.isdir(staging):
+                shutil.rmtree(staging)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("runs", nargs="+", help="the seeds' run folders, runs/<exp>-seed<n>")
+    parser.add_argument("runs", nargs="+", help="the seeds' run folders, runs/<exp>-seed<n>, or "
+                        "seeds/<exp>-seed<n> of an earlier output")
     parser.add_argument("--out", required=True, help="the folder to write the tables into")
     parser.add_argument("--paper", default=os.path.join(HERE, "..", "experiments", "reference",
                                                         "paper-values.json"),

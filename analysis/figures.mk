@@ -26,6 +26,10 @@ FIG_STATES := $(basename $(notdir $(wildcard $(FIG_RUN)/*.h5)))
 FIG_BASE_EXP := $(firstword $(subst -seed, ,$(EXP)))
 FIG_RANGE_EXP := $(if $(filter paper-%,$(FIG_BASE_EXP)),paper,$(FIG_BASE_EXP))
 FIG_DENSITY_RANGE := $(firstword $(wildcard $(RUNS)/density-range-$(FIG_RANGE_EXP)/density-range.csv   docs/reproduction/$(if $(filter paper,$(FIG_RANGE_EXP)),,density-range-$(FIG_RANGE_EXP)/)density-range.csv))
+# A make ensemble output folder that holds this run's seed (<exp>-seed<n>): the report then says
+# where the seed sits among the ensemble's seeds (analysis/seed_in_ensemble.py). The headline:
+# make figures EXP=paper-ensemble-seed1 FIG_ENSEMBLE=docs/reproduction/ensemble.
+FIG_ENSEMBLE ?=
 # The specimen is left out of the fabric: a loose packing may have no contacts to take one of.
 FIG_TABLE_FILES := $(foreach s,$(FIG_STATES),$(FIG_TABLES)/$(s).series.csv \
   $(FIG_TABLES)/$(s).inspect.json) \
@@ -43,7 +47,8 @@ figures-only: figure-tables
 	$(PYTHON) $(FIG_SCRIPTS)/figures.py --tables $(FIG_TABLES) --out $(FIG_OUT) --experiment $(EXP)
 	$(PYTHON) $(FIG_SCRIPTS)/report.py --tables $(FIG_TABLES) --figures $(FIG_OUT) \
 	  --out $(FIG_RUN)/report.md --experiment $(EXP) \
-	  $(if $(wildcard $(FIG_DENSITY_RANGE)),--density-range $(FIG_DENSITY_RANGE))
+	  $(if $(wildcard $(FIG_DENSITY_RANGE)),--density-range $(FIG_DENSITY_RANGE)) \
+	  $(if $(FIG_ENSEMBLE),--ensemble $(FIG_ENSEMBLE))
 
 # Tables of checkpoints that are gone would make the report count them as present.
 FIG_STALE := $(filter-out $(foreach s,$(FIG_STATES),$(FIG_TABLES)/$(s).%),\

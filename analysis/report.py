@@ -22,6 +22,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 sys.path.append(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "pipeline", "make"))
 import dag_checkpoints  # noqa: E402
 import density_range  # noqa: E402
+import seed_in_ensemble  # noqa: E402
 import tables as tb  # noqa: E402
 
 PAPER_BRANCHES = ["b", "c", "d", "e"]
@@ -849,6 +850,12 @@ def main():
     parser.add_argument("--density-range",
                         help="density-range.csv of the experiment (make density-range): the "
                         "relative density of e0 in this law's terms in the summary")
+    parser.add_argument("--ensemble",
+                        help="a make ensemble output folder (seeds.csv, summary.csv) that holds "
+                        "this run's seed: the report then says where the seed sits in it")
+    parser.add_argument("--seed", type=int,
+                        help="this run's seed in --ensemble (default: the experiment's name, "
+                        "<exp>-seed<n>)")
     args = parser.parse_args()
     if not os.path.isdir(args.tables):
         print(f"report.py: error: no table folder {args.tables}", file=sys.stderr)
@@ -891,6 +898,18 @@ def main():
     for quantity, ours, paper in summary_rows:
         w(f"| {quantity} | {ours} | {paper} |")
     w("")
+    if args.ensemble:
+        seed = args.seed if args.seed is not None else seed_in_ensemble.seed_of_experiment(
+            experiment)
+        if seed is None:
+            print(f"report.py: error: --ensemble needs --seed: the experiment '{experiment}' "
+                  "is not named <exp>-seed<n>", file=sys.stderr)
+            return 1
+        try:
+            lines += seed_in_ensemble.section(args.ensemble, seed, versions)
+        except seed_in_ensemble.SeedInEnsembleError as e:
+            print(f"report.py: error: {e}", file=sys.stderr)
+            return 1
     write_calibration(w, args.tables, experiment, specimen)
     w("## Cyclic shear: definitions")
     w("")

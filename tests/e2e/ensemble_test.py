@@ -124,6 +124,37 @@ class Ensemble(unittest.TestCase):
                                                     f"mono_{state}_pos.series.csv"))
                 self.assertAlmostEqual(travelled, expected, delta=2e-4, msg=(seed, state))
 
+    def test_the_first_seeds_report_says_where_it_sits_in_the_ensemble(self):
+        done = make("figures", "EXP=tiny-seed1", f"RUNS={self.runs}", f"FIG_ENSEMBLE={self.out}")
+        self.assertEqual(done.returncode, 0, done.stderr[-3000:])
+        with open(os.path.join(self.runs, "tiny-seed1", "report.md"), encoding="utf-8") as f:
+            text = f.read()
+        self.assertIn("## This specimen in its ensemble", text)
+        self.assertIn("This run is seed 1 of the ensemble", text)
+        self.assertNotIn("Not this run's engine", text)
+        _, rows = read_csv(os.path.join(self.out, "seeds.csv"))
+        rank = 1 if float(rows[0]["e0"]) <= float(rows[1]["e0"]) else 2
+        self.assertIn(f"| void ratio after generation (`e0`) | {float(rows[0]['e0']):.4f} | "
+                      f"{rank} of 2 |", text)
+
+    def test_a_seed_whose_run_is_gone_joins_from_its_published_tables(self):
+        kept = os.path.join(self.out, "seeds", "tiny-seed1", "tables")
+        self.assertTrue(os.path.isfile(os.path.join(kept, "a.series.csv")))
+        with open(os.path.join(self.out, "seeds.csv"), encoding="utf-8") as f:
+            before = f.read()
+        gone = os.path.join(self.runs, "tiny-seed1")
+        moved = gone + ".moved"
+        os.rename(gone, moved)
+        try:
+            done = make("ensemble", "EXP=tiny", f"RUNS={self.runs}", "SEEDS=2",
+                        "ENSEMBLE_WITH=1", f"ENSEMBLE_STRAIN={STRAIN}")
+        finally:
+            os.rename(moved, gone)
+        self.assertEqual(done.returncode, 0, done.stderr[-3000:])
+        self.assertNotIn("bin/dem-specimen", done.stdout)
+        with open(os.path.join(self.out, "seeds.csv"), encoding="utf-8") as f:
+            self.assertEqual(f.read(), before)
+
     def test_a_second_make_runs_no_stage(self):
         again = make("-n", "ensemble", "EXP=tiny", f"RUNS={self.runs}",
                      f"ENSEMBLE_STRAIN={STRAIN}")
