@@ -26,7 +26,8 @@ leaves; the seed is the folder name's -seed<n>) and writes into FOLDER:
   ensemble_anisotropy.png A against residual strain before and after reconsolidation, every
                           seed, the median and its CI
   seeds/<exp>-seed<n>/tables/
-                       each seed's tables as read here, so that a later ensemble.py (make
+                       each seed's tables, gzip-compressed, each series cut to its own
+                       segment (what is read of it here), so that a later ensemble.py (make
                        ensemble's ENSEMBLE_WITH) can take a seed whose run folder is gone: a
                        RUN_FOLDER may be such a published seeds/<exp>-seed<n>
 
@@ -35,6 +36,7 @@ _kPa. Every file is written to a temporary and renamed. Reads only: it starts no
 """
 import argparse
 import csv
+import gzip
 import io
 import json
 import math
@@ -644,10 +646,27 @@ def run(args):
     return len(seed_rows)
 
 
+def kept_text(path):
+    """The text ensemble.py keeps of one table file: a series table's own (last) segment, which
+    is all that the tables read of it, or the whole file."""
+    with tb.open_text(path) as f:
+        text = f.read()
+    if not (path.endswith(".series.csv") or path.endswith(".series.csv.gz")):
+        return text
+    lines = text.splitlines(keepends=True)
+    rows = list(csv.reader(lines[1:]))
+    if not rows:
+        return text
+    last = rows[-1][1]
+    return lines[0] + "".join(line for line, row in zip(lines[1:], rows) if row[1] == last)
+
+
 def keep_tables(folders, out):
-    """Copy each seed's tables into out/seeds/<folder name>/tables/, each seed's folder
-    written beside it and renamed, so that a failure leaves the previous copy whole. A folder
-    that is that copy already is left as it is."""
+    """Each seed's tables into out/seeds/<folder name>/tables/, gzip-compressed (no time stamp,
+    so the same tables give the same bytes) and every series cut to its own segment: a later
+    ensemble.py reads them as it reads a run's (tables.py opens the .gz). Each seed's folder is
+    written beside it and renamed, so a failure leaves the previous copy whole; a folder that
+    is that copy already is left as it is."""
     root = os.path.join(out, "seeds")
     os.makedirs(root, exist_ok=True)
     for folder in folders:
@@ -661,8 +680,13 @@ def keep_tables(folders, out):
             source = os.path.join(folder, "tables")
             for entry in sorted(os.listdir(source)):
                 path = os.path.join(source, entry)
-                if os.path.isfile(path) and not entry.endswith(".tmp"):
-                    shutil.copy2(path, os.path.join(staging, "tables", entry))
+                if not os.path.isfile(path) or entry.endswith(".tmp"):
+                    continue
+                kept = entry if entry.endswith(".gz") else entry + ".gz"
+                data = kept_text(path).encode("utf-8")
+                with open(os.path.join(staging, "tables", kept), "wb") as raw:
+                    with gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0) as f:
+                        f.write(data)
             if os.path.isdir(target):
                 shutil.rmtree(target)
             os.replace(staging, target)

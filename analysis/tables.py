@@ -2,10 +2,13 @@
 
 Shared by figures.py and report.py. Standard library and numpy only. File names per checkpoint
 X.h5: X.series.csv and X.lineage.json (dem-series --csv/--json), X.fabric.csv and X.fabric.json
-(dem-fabric --csv/--json), X.inspect.json (dem-inspect --json).
+(dem-fabric --csv/--json), X.inspect.json (dem-inspect --json). Each may also be stored
+gzip-compressed, as X.series.csv.gz and so on (an ensemble's published seeds/ copies): a file
+missing in plain text is read from its .gz.
 """
 
 import csv
+import gzip
 import json
 import math
 import os
@@ -13,12 +16,19 @@ import os
 import numpy as np
 
 
+def open_text(path):
+    """A table file for reading as text, gzip-compressed where its name ends in .gz."""
+    if path.endswith(".gz"):
+        return gzip.open(path, "rt", newline="", encoding="utf-8")
+    return open(path, newline="", encoding="utf-8")
+
+
 class Series:
     """One lineage's sampled series: every column as a float array, plus `stage` (names) and
     `segment` (index of the series in the lineage) per row."""
 
     def __init__(self, path):
-        with open(path, newline="") as f:
+        with open_text(path) as f:
             reader = csv.reader(f)
             header = next(reader)
             rows = list(reader)
@@ -71,7 +81,11 @@ class Tables:
         self._cache = {}
 
     def path(self, state, suffix):
-        return os.path.join(self.folder, f"{state}.{suffix}")
+        """The file of `state`'s table: the plain one, else its .gz where only that exists."""
+        plain = os.path.join(self.folder, f"{state}.{suffix}")
+        if not os.path.exists(plain) and os.path.exists(plain + ".gz"):
+            return plain + ".gz"
+        return plain
 
     def has(self, state, suffix="series.csv"):
         return os.path.exists(self.path(state, suffix))
@@ -124,9 +138,10 @@ class Tables:
         """Names of the checkpoints that have a series table."""
         names = []
         for entry in sorted(os.listdir(self.folder)) if os.path.isdir(self.folder) else []:
-            if entry.endswith(".series.csv"):
-                names.append(entry[: -len(".series.csv")])
-        return names
+            for suffix in (".series.csv", ".series.csv.gz"):
+                if entry.endswith(suffix) and entry[: -len(suffix)] not in names:
+                    names.append(entry[: -len(suffix)])
+        return sorted(names)
 
     def residual_states(self):
         """[a] and the branch states [b]... in the order the branches were taken: a first, then
@@ -141,12 +156,12 @@ class Tables:
 
 
 def _read_json(path):
-    with open(path) as f:
+    with open_text(path) as f:
         return json.load(f)
 
 
 def _read_histogram(path):
-    with open(path, newline="") as f:
+    with open_text(path) as f:
         reader = csv.DictReader(f)
         rows = list(reader)
     return {key: np.array([float(r[key]) for r in rows]) for key in reader.fieldnames}

@@ -7,6 +7,7 @@ experiment's; a second make runs no stage; bad input gives one line and a non-ze
 
 Usage: ensemble_test.py SOURCE_DIR BUILD_DIR
 """
+import gzip
 import os
 import subprocess
 import sys
@@ -139,7 +140,9 @@ class Ensemble(unittest.TestCase):
 
     def test_a_seed_whose_run_is_gone_joins_from_its_published_tables(self):
         kept = os.path.join(self.out, "seeds", "tiny-seed1", "tables")
-        self.assertTrue(os.path.isfile(os.path.join(kept, "a.series.csv")))
+        with gzip.open(os.path.join(kept, "mono_a_pos.series.csv.gz"), "rt") as f:
+            segments = {line.split(",")[1] for line in f.read().splitlines()[1:]}
+        self.assertEqual(len(segments), 1, "a kept series holds more than its own segment")
         with open(os.path.join(self.out, "seeds.csv"), encoding="utf-8") as f:
             before = f.read()
         gone = os.path.join(self.runs, "tiny-seed1")
