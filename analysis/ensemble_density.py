@@ -139,9 +139,10 @@ def figure(points, seeds_by_ensemble, path):
                         markersize=7, label=f"{METRICS[metric]}: median, 95 % CI"
                         if k == 0 else None)
     ax.axhline(PAPER_CYCLES_TO_A, color="0.4", linestyle=":", linewidth=1)
-    ax.annotate("the paper: [a] after 10 cycles", (0.02, PAPER_CYCLES_TO_A),
+    # Centred: the ensembles' markers sit at the ends of the axis, where a label would hide.
+    ax.annotate("the paper: [a] after 10 cycles", (0.5, PAPER_CYCLES_TO_A),
                 xycoords=("axes fraction", "data"), xytext=(0, 4), textcoords="offset points",
-                fontsize=8, color="0.35")
+                fontsize=8, color="0.35", ha="center")
     ax.set_xlabel("relative density D_r in this law's terms (%)")
     ax.set_ylabel("cycles at CSR 0.25")
     ax.set_title("Cycles to liquefaction against relative density")
