@@ -230,9 +230,16 @@ def kind_verdict(rows):
 
 def markdown(rows, seeds):
     kinds = list(dict.fromkeys(r["stage_kind"] for r in rows))
+    # The factor the runs scaled the kind's rate by: a half, or another (RATE_FACTOR).
+    factors = {round(r["half_rate"] / r["rate"], 9) for r in rows
+               if isinstance(r["rate"], (int, float)) and isinstance(r["half_rate"], (int, float))
+               and r["rate"]}
+    scaled = ("at half its rate" if factors <= {0.5} else
+              "with its rate keys scaled by " + ", ".join(f"{f:g}" for f in sorted(factors))
+              + " (the rows' half_rate is that rate)")
     lines = ["# Each stage kind's rate on the ensemble", "",
              f"Seeds {', '.join(map(str, seeds))}, each run at the experiment's rates (make "
-             "ensemble) and again with one stage kind at half its rate from the same input "
+             f"ensemble) and again with one stage kind {scaled} from the same input "
              "checkpoints (make ensemble-rate-check; `analysis/ensemble_rate_check.py`). Per "
              "metric the kind is judged by: the median over the seeds of the paired "
              "difference half − full and its bootstrap 95 % CI (`scipy.stats.bootstrap`, "
