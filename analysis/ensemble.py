@@ -600,16 +600,14 @@ def run(args):
         if not os.path.isdir(tables_folder) or not tb.Tables(tables_folder).states():
             raise EnsembleError(f"{tables_folder} is missing or empty: run make ensemble (or "
                                 f"make figures EXP={os.path.basename(folder.rstrip('/'))})")
-        seeds.append((seed, tb.Tables(tables_folder)))
-    if len({s for s, _ in seeds}) != len(seeds):
+        seeds.append((seed, tb.Tables(tables_folder), folder))
+    if len({s for s, _, _ in seeds}) != len(seeds):
         raise EnsembleError("two run folders have the same seed")
     # In seed order, whichever folders they come from (ENSEMBLE_WITH's published ones too).
-    order = sorted(range(len(seeds)), key=lambda k: seeds[k][0])
-    seeds = [seeds[k] for k in order]
-    args.runs = [args.runs[k] for k in order]
-    seed_rows = [seed_row(t, s, bounds) for s, t in seeds]
+    seeds.sort(key=lambda entry: entry[0])
+    seed_rows = [seed_row(t, s, bounds) for s, t, _ in seeds]
     summary = summary_rows(seed_rows, paper, calibrated)
-    stages = [row for s, t in seeds for row in stage_rows(t, s)]
+    stages = [row for s, t, _ in seeds for row in stage_rows(t, s)]
 
     out = args.out
     os.makedirs(os.path.join(out, "series"), exist_ok=True)
@@ -621,7 +619,7 @@ def run(args):
     write_if_changed(os.path.join(out, "stages.csv"),
                      csv_text(["seed"] + publish_reproduction.STAGE_COLUMNS, stages))
     curves = []
-    for seed, t in seeds:
+    for seed, t, _ in seeds:
         series = cyclic_series(t)
         if series is None:
             continue
@@ -632,10 +630,10 @@ def run(args):
         curves.append((seed, dict(series)))
     if curves:
         contacts_figure(curves, os.path.join(out, "ensemble_contacts.png"))
-    anisotropy_figure([(s, residual_points(t)) for s, t in seeds],
-                      [(s, residual_points(t, after_reconsolidation=True)) for s, t in seeds],
+    anisotropy_figure([(s, residual_points(t)) for s, t, _ in seeds],
+                      [(s, residual_points(t, after_reconsolidation=True)) for s, t, _ in seeds],
                       summary, os.path.join(out, "ensemble_anisotropy.png"))
-    keep_tables([folder for folder in args.runs], out)
+    keep_tables([folder for _, _, folder in seeds], out)
     ends = [(r["seed"], r["cyclic_end"]) for r in seed_rows]
     repository = os.path.abspath(os.path.join(HERE, ".."))
     shown = os.path.abspath(args.paper)
@@ -649,16 +647,16 @@ def run(args):
 def kept_text(path):
     """The text ensemble.py keeps of one table file: a series table's own (last) segment, which
     is all that the tables read of it, or the whole file."""
+    if path.endswith(".series.csv") or path.endswith(".series.csv.gz"):
+        header, own = publish_reproduction.own_segment_rows(path)
+        if own:
+            buffer = io.StringIO()
+            writer = csv.writer(buffer, lineterminator="\n")
+            writer.writerow(header)
+            writer.writerows(own)
+            return buffer.getvalue()
     with tb.open_text(path) as f:
-        text = f.read()
-    if not (path.endswith(".series.csv") or path.endswith(".series.csv.gz")):
-        return text
-    lines = text.splitlines(keepends=True)
-    rows = list(csv.reader(lines[1:]))
-    if not rows:
-        return text
-    last = rows[-1][1]
-    return lines[0] + "".join(line for line, row in zip(lines[1:], rows) if row[1] == last)
+        return f.read()
 
 
 def keep_tables(folders, out):

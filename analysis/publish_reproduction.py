@@ -72,16 +72,20 @@ def fail(message):
     sys.exit(1)
 
 
-def own_segment(source, target):
-    """Copy the rows of the last segment of a dem-series table."""
-    with open(source, newline="") as f:
+def own_segment_rows(source):
+    """(header, the rows of the last segment) of a dem-series table, plain or .gz."""
+    with tb.open_text(source) as f:
         reader = csv.reader(f)
         header = next(reader)
         rows = list(reader)
-    if not rows:
+    return header, [r for r in rows if r[1] == rows[-1][1]] if rows else []
+
+
+def own_segment(source, target):
+    """Copy the rows of the last segment of a dem-series table."""
+    header, own = own_segment_rows(source)
+    if not own:
         return 0
-    last = rows[-1][1]
-    own = [r for r in rows if r[1] == last]
     with open(target, "w", newline="") as f:
         writer = csv.writer(f, lineterminator="\n")
         writer.writerow(header)
